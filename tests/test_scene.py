@@ -116,3 +116,25 @@ def test_settle_detects_rest_and_motion():
 def test_bad_config_raises(change):
     with pytest.raises(ConfigError):
         dataclasses.replace(SceneConfig(), **change).validate()
+
+
+def test_saved_pile_continues_bit_for_bit(tmp_path):
+    cfg = SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=1)
+    first = make_pile(cfg)
+    first.save(tmp_path / "pile.npz")
+    second = TowelScene(cfg)
+    second.load(tmp_path / "pile.npz")
+    assert second.in_pile == first.in_pile
+    assert second.settle_info == first.settle_info
+    first.step(20)
+    second.step(20)
+    np.testing.assert_array_equal(first.data.qpos, second.data.qpos)
+    assert first.rng.integers(1 << 30) == second.rng.integers(1 << 30)
+
+
+def test_saved_pile_refuses_another_config(tmp_path):
+    cfg = SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=1)
+    TowelScene(cfg).save(tmp_path / "pile.npz")
+    other = TowelScene(dataclasses.replace(cfg, seed=2))
+    with pytest.raises(ConfigError, match="saved for another scene"):
+        other.load(tmp_path / "pile.npz")

@@ -279,6 +279,43 @@ class TowelScene:
         mujoco.mj_forward(self.model, self.data)
         self.monitor.sync(self.data)
 
+    def save(self, path) -> None:
+        """Write the pile's state (:meth:`snapshot`, ``settle_info`` and the drop generator's
+        state, so later drops continue the same random sequence) to an ``.npz`` file,
+        so a settled pile can be reused without dropping and settling it again."""
+        import json
+
+        state, gravcomp, in_pile = self.snapshot()
+        np.savez_compressed(
+            path,
+            state=state,
+            gravcomp=gravcomp,
+            in_pile=np.asarray(in_pile, dtype=int),
+            signature=np.asarray(self.signature()),
+            settle_info=json.dumps(self.settle_info),
+            rng=json.dumps(self.rng.bit_generator.state),
+        )
+
+    def load(self, path) -> None:
+        """Restore a state written by :meth:`save` for a scene built from the same config."""
+        import json
+
+        with np.load(path) as f:
+            signature = str(f["signature"])
+            if signature != self.signature():
+                raise ConfigError(
+                    f"{path}: saved for another scene ({signature}), not {self.signature()}"
+                )
+            self.restore((f["state"], f["gravcomp"], [int(i) for i in f["in_pile"]]))
+            self.settle_info = json.loads(str(f["settle_info"]))
+            self.rng.bit_generator.state = json.loads(str(f["rng"]))
+
+    def signature(self) -> str:
+        """What a saved state must match: the whole config, the model size, MuJoCo's version."""
+        m = self.model
+        size = f"nq={m.nq}|nv={m.nv}|nflexvert={m.nflexvert}"
+        return f"{self.cfg!r}|{size}|mujoco={mujoco.__version__}"
+
     # -- moving towels ---------------------------------------------------------------
     def place(self, i: int, positions: np.ndarray) -> None:
         """Teleport towel ``i`` to ``positions`` (nvert, 3), at rest, gravity on."""

@@ -1,0 +1,67 @@
+"""Named simulation presets: the physics, mesh and pick settings used together.
+
+* ``reference`` — the accurate settings every other preset is measured against
+  (``BENCHMARKS.md``, physics throughput section): what the physics is, honestly.
+* further presets trade accuracy for speed; each is only offered once its GN agreement
+  with ``reference`` on a fixed set of seeded tries has been measured and recorded.
+
+A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
+and :meth:`Preset.pick_config`, so every command (``pick``, ``reproduce``, the Gymnasium
+environments) runs the same physics for the same name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from towelsim.errors import ConfigError
+from towelsim.grasp import PickConfig
+from towelsim.scene import PhysicsConfig, SceneConfig, SettleConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class Preset:
+    """Settings that change the cost of the simulation (and possibly its outcome)."""
+
+    name: str
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    settle: SettleConfig = dataclasses.field(default_factory=SettleConfig)
+    pick: PickConfig = dataclasses.field(default_factory=PickConfig)
+    mesh_spacing: float = 0.03
+    description: str = ""
+
+    def scene_config(self, **kwargs) -> SceneConfig:
+        """A :class:`SceneConfig` with this preset's physics; ``kwargs`` set the rest
+        (scene, towel, num_towels, seed, robot, ...)."""
+        kwargs.setdefault("mesh_spacing", self.mesh_spacing)
+        return SceneConfig(physics=self.physics, settle=self.settle, **kwargs)
+
+    def pick_config(self) -> PickConfig:
+        return self.pick
+
+
+REFERENCE = Preset(
+    name="reference",
+    description="5 ms steps, CG 50 iterations, elliptic cones, 3 cm towel mesh",
+)
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE,)}
+
+#: the preset commands use unless told otherwise
+DEFAULT_PRESET = "reference"
+
+
+def get_preset(name: str | Preset | None = None) -> Preset:
+    """Look a preset up by name (``None``: the default)."""
+    if isinstance(name, Preset):
+        return name
+    name = DEFAULT_PRESET if name is None else name
+    try:
+        return PRESETS[name]
+    except KeyError:
+        known = sorted(PRESETS)
+        raise ConfigError(f"unknown physics preset {name!r}; choose from {known}") from None
+
+
+def names() -> list[str]:
+    return sorted(PRESETS)
