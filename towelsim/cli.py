@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "scene": ("towelsim.commands.scene", "build a scene, drop towels, settle, write images"),
     "plan": ("towelsim.commands.plan", "plan a grasp on a point cloud (PLY/PCD)"),
     "pick": ("towelsim.commands.pick", "drop a pile and run pick tries with a planner"),
+    "reproduce": ("towelsim.commands.reproduce", "reproduce the paper's Tables 1-6 (resumable)"),
+    "compare": ("towelsim.commands.compare", "paired comparison of planners, Table 5/6 protocol"),
 }
 
 #: ``towelsim bench NAME`` -> (module, one-line help)
@@ -48,6 +50,7 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(argv).parse_args(argv)
+    args._argv = ["towelsim", *argv]  # recorded by commands that write how they were run
     from towelsim.errors import TowelsimError
 
     try:

@@ -2,6 +2,10 @@
 
 ``run_tries`` drives a pile through several tries and appends one JSON line per try to a
 file as it goes (flushed), so an interrupted run loses nothing already done.
+
+``TrialRunner.rng`` (the camera noise) is the runner's only random state; ``rng_state`` and
+``set_rng_state`` give it as JSON-ready data, so a checkpoint of the scene (``scene.save``)
+and of this state continues a run bit for bit (``towelsim.experiment``).
 """
 
 from __future__ import annotations
@@ -9,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +76,17 @@ class TrialRunner:
         self.camera = D435(scene.model, camera)
         self.rng = rng if rng is not None else np.random.default_rng([scene.cfg.seed, 2])
         self.picker = picker or Picker(scene)
+        #: called as ``on_plan(index, cloud, camera, grasp)`` after planning (e.g. to keep
+        #: pictures of the grasp); ``cloud`` is the ROI cloud in the camera frame
+        self.on_plan: Callable | None = None
+
+    def rng_state(self) -> dict:
+        """The camera-noise generator's state (JSON-ready)."""
+        return self.rng.bit_generator.state
+
+    def set_rng_state(self, state: dict) -> None:
+        """Restore a state from :meth:`rng_state`."""
+        self.rng.bit_generator.state = state
 
     def one_try(self, index: int) -> TryRecord:
         t0 = time.perf_counter()
@@ -80,6 +96,8 @@ class TrialRunner:
         tp = time.perf_counter()
         grasp = self.planner.plan(cloud, frame.camera)
         plan_ms = 1e3 * (time.perf_counter() - tp)
+        if self.on_plan is not None:
+            self.on_plan(index, cloud, frame.camera, grasp)
         if not grasp.ok:
             result = PickResult(0, [], Failure.NO_GRASP, detail=grasp.reason)
             grasp_dict, reason = None, grasp.reason

@@ -1,0 +1,169 @@
+"""A run of many experiments in one directory: identity, resume, progress, results.
+
+:func:`run_campaign` is what ``towelsim reproduce`` and ``towelsim compare`` share:
+
+1. the run directory's ``run.json`` records the run's *identity* (every experiment spec:
+   seeds, pile sizes, tries, planners, physics preset). Restarting with the same arguments
+   resumes; arguments that would give other experiments are refused with a
+   :class:`~towelsim.errors.ConfigError` (use another directory). How the work is spread
+   (``--workers``, ``--executor``) is not part of the identity: it does not change results.
+2. the try log is repaired (``towelsim.checkpoint.repair_log``), finished experiments are
+   read back, the others run (or resume) through ``towelsim.executors``;
+3. one progress bar per arm shows tries done, the running success rate and an ETA.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from towelsim import checkpoint
+from towelsim.errors import ConfigError
+from towelsim.executors import run_all
+from towelsim.experiment import LOG, ExperimentResult, experiment_dir
+from towelsim.study import FIXED_TRIES, ExperimentSpec
+
+RUN_FILE = "run.json"
+
+
+@dataclasses.dataclass
+class CampaignResult:
+    """Results by experiment key; failed experiments with their error message."""
+
+    results: dict[str, ExperimentResult]
+    errors: dict[str, str]
+    wall_s: float
+    resumed_tries: int
+    dropped_log_lines: int
+
+
+def identity(kind: str, specs: list[ExperimentSpec]) -> dict:
+    return {"kind": kind, "experiments": [dataclasses.asdict(s) for s in specs]}
+
+
+def claim_run_dir(run_dir: Path, ident: dict, meta: dict) -> bool:
+    """Write ``run.json`` for a new run, or check it for a resumed one (True)."""
+    path = Path(run_dir) / RUN_FILE
+    if path.exists():
+        saved = checkpoint.read_json(path)
+        if saved.get("identity") != ident:
+            raise ConfigError(
+                f"{run_dir} holds a run with other arguments ({_difference(saved, ident)}); "
+                "resume it with the same arguments or choose another --out"
+            )
+        return True
+    checkpoint.write_json(path, {"identity": ident, **meta})
+    return False
+
+
+def _difference(saved: dict, ident: dict) -> str:
+    old = saved.get("identity", {})
+    if old.get("kind") != ident["kind"]:
+        return f"a {old.get('kind')} run"
+    a, b = old.get("experiments", []), ident["experiments"]
+    if len(a) != len(b):
+        return f"{len(a)} experiments, not {len(b)}"
+    for x, y in zip(a, b, strict=True):
+        diff = [k for k in y if x.get(k) != y[k]]
+        if diff:
+            return f"{y['arm']} experiment {y['experiment']} differs in {', '.join(diff)}"
+    return "different settings"
+
+
+def run_campaign(
+    kind: str,
+    specs: list[ExperimentSpec],
+    run_dir: Path,
+    meta: dict,
+    workers: int = 1,
+    executor: str = "process",
+    progress: bool = True,
+) -> CampaignResult:
+    """Run (or resume) every experiment of ``specs`` in ``run_dir``."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    claim_run_dir(run_dir, identity(kind, specs), meta)
+    dropped = checkpoint.repair_log(run_dir / LOG, run_dir / "experiments")
+    done = {s.key: checkpoint.committed_tries(experiment_dir(run_dir, s)) for s in specs}
+    bars = Progress(specs, done, enabled=progress)
+    t0 = time.perf_counter()
+    results, errors = {}, {}
+    try:
+        for spec, outcome in run_all(specs, run_dir, workers, executor, bars.on_try):
+            if isinstance(outcome, Exception):
+                errors[spec.key] = f"{type(outcome).__name__}: {outcome}"
+            else:
+                results[spec.key] = outcome
+            bars.experiment_done(spec, outcome)
+    finally:
+        bars.close()
+    return CampaignResult(results, errors, time.perf_counter() - t0, sum(done.values()), dropped)
+
+
+class Progress:
+    """One tqdm bar per arm: tries done (of an estimate), success rate, ETA."""
+
+    def __init__(self, specs: list[ExperimentSpec], done: dict[str, int], enabled: bool = True):
+        from tqdm.auto import tqdm
+
+        self.specs = {s.key: s for s in specs}
+        self.tries = dict(done)
+        self.finished: set[str] = set()
+        self.seen = {(k, i) for k, n in done.items() for i in range(n)}
+        arms = list(dict.fromkeys(s.arm for s in specs))
+        self.success = dict.fromkeys(arms, 0)
+        self.count = dict.fromkeys(arms, 0)
+        self.bars = {
+            arm: tqdm(
+                total=self._total(arm),
+                initial=sum(n for k, n in done.items() if self.specs[k].arm == arm),
+                desc=arm,
+                unit="try",
+                position=position,
+                disable=not enabled,
+                dynamic_ncols=True,
+            )
+            for position, arm in enumerate(arms)
+        }
+
+    def _total(self, arm: str) -> int:
+        """Tries done where an experiment has finished, else at least the expected tries."""
+        total = 0
+        for key, spec in self.specs.items():
+            if spec.arm == arm:
+                n = self.tries[key]
+                total += n if key in self.finished else max(n, _expected_tries(spec))
+        return total
+
+    def on_try(self, item) -> None:
+        key, record = item
+        if (key, record["try_index"]) in self.seen:
+            return
+        self.seen.add((key, record["try_index"]))
+        arm = self.specs[key].arm
+        self.tries[key] = max(self.tries[key], record["try_index"] + 1)
+        self.count[arm] += 1
+        self.success[arm] += record["gn"] == 1
+        bar = self.bars[arm]
+        bar.total = self._total(arm)
+        bar.set_postfix(success=f"{self.success[arm] / self.count[arm]:.0%}", refresh=False)
+        bar.update(1)
+
+    def experiment_done(self, spec: ExperimentSpec, outcome) -> None:
+        """An experiment may end with fewer tries than expected: correct the total."""
+        if isinstance(outcome, ExperimentResult):
+            self.tries[spec.key] = len(outcome.records)
+        self.finished.add(spec.key)
+        bar = self.bars[spec.arm]
+        bar.total = self._total(spec.arm)
+        bar.refresh()
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+
+def _expected_tries(spec: ExperimentSpec) -> int:
+    """Tries an experiment is expected to take (until empty: one per towel)."""
+    return spec.tries if spec.protocol == FIXED_TRIES else min(spec.towels, spec.tries)

@@ -1,0 +1,106 @@
+"""Crash-safe files of a run: atomic writes, per-experiment checkpoints, the try log.
+
+* :func:`write_atomic` writes a temporary file beside the target, flushes and ``fsync``\\ s
+  it, then ``os.replace``\\ s it over the target: a reader sees the old or the new file,
+  never half of one.
+* A checkpoint of an experiment is a JSON file (the commit point) that names the scene
+  state file (``scene.save``, one per try index, written *before* the JSON) and holds the
+  camera generator's state, the next try index and the records so far. A crash while the
+  state file is written leaves the previous checkpoint intact.
+* The try log (``tries.jsonl``) is appended and flushed per try *before* the checkpoint is
+  committed; :func:`repair_log` drops what a crash left behind (a torn last line, a try
+  logged but not checkpointed, which the resumed run makes again, identically).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+CHECKPOINT = "checkpoint.json"
+RESULT = "result.json"
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Replace ``path`` by ``text`` atomically (temp file, fsync, ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with tmp.open("w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_json(path: Path, data) -> None:
+    write_atomic(path, json.dumps(data, indent=1) + "\n")
+
+
+def read_json(path: Path):
+    return json.loads(Path(path).read_text())
+
+
+def state_path(exp_dir: Path, next_try: int) -> Path:
+    return Path(exp_dir) / f"state_{next_try:04d}.npz"
+
+
+def save_checkpoint(exp_dir: Path, scene, data: dict) -> None:
+    """Scene state, then the JSON naming it (the commit), then stale state files go."""
+    exp_dir = Path(exp_dir)
+    exp_dir.mkdir(parents=True, exist_ok=True)
+    state = state_path(exp_dir, data["next_try"])
+    scene.save(state)
+    write_json(exp_dir / CHECKPOINT, {**data, "state": state.name})
+    for old in exp_dir.glob("state_*.npz"):
+        if old != state:
+            old.unlink(missing_ok=True)
+
+
+def load_checkpoint(exp_dir: Path) -> dict | None:
+    path = Path(exp_dir) / CHECKPOINT
+    return read_json(path) if path.exists() else None
+
+
+def append_line(path: Path, line: str) -> None:
+    """Append one line with a single write, flushed to the OS (safe across processes)."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, (line.rstrip("\n") + "\n").encode())
+    finally:
+        os.close(fd)
+
+
+def committed_tries(exp_dir: Path) -> int:
+    """How many tries of an experiment are safely recorded."""
+    exp_dir = Path(exp_dir)
+    if (exp_dir / RESULT).exists():
+        return len(read_json(exp_dir / RESULT)["records"])
+    ckpt = load_checkpoint(exp_dir)
+    return ckpt["next_try"] if ckpt else 0
+
+
+def repair_log(log: Path, experiments_dir: Path) -> int:
+    """Keep only the log lines that a checkpoint or result covers; returns lines dropped."""
+    log = Path(log)
+    if not log.exists():
+        return 0
+    kept, dropped, seen, limits = [], 0, set(), {}
+    for line in log.read_text().splitlines():
+        try:
+            row = json.loads(line)
+            key = (row["experiment_key"], int(row["try_index"]))
+        except (ValueError, KeyError, TypeError):
+            dropped += 1
+            continue
+        if key[0] not in limits:
+            limits[key[0]] = committed_tries(Path(experiments_dir) / key[0])
+        if key in seen or key[1] >= limits[key[0]]:
+            dropped += 1
+            continue
+        seen.add(key)
+        kept.append(line)
+    if dropped:
+        write_atomic(log, "".join(k + "\n" for k in kept))
+    return dropped

@@ -1,0 +1,126 @@
+"""``towelsim reproduce``: the paper's Tables 1–6 from one command, resumable.
+
+Runs the protocols of ``towelsim.experiments.protocols`` (defaults: the paper's; ``--quick``:
+small piles and few tries, the CI smoke run) and writes into ``--out``: ``tries.jsonl``
+(one line per try as it happens), ``table_N.md`` / ``table_N.csv`` beside the paper's
+numbers, ``summary.md`` / ``summary.json``, and the figures ``gn_distribution.png``,
+``success_per_experiment.png`` and ``gallery.png``. Interrupted and restarted with the
+same arguments and ``--out``, it resumes where it stopped. Exit status 1 if an experiment
+failed (its error is in ``summary.md``), 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
+    from towelsim.executors import EXECUTORS, default_workers
+
+    parser.add_argument("--table", default="all", help="1..6, a comma list, or all (default)")
+    parser.add_argument("--experiments", type=int, default=None, help="per table (paper: 10/5)")
+    parser.add_argument("--towels", type=int, default=None, help="towels per pile (paper: 20)")
+    parser.add_argument("--tries", type=int, default=None, help="tries per pile, Tables 5-6 (20)")
+    parser.add_argument(
+        "--max-tries", type=int, default=None, help="try cap per pile, Tables 1-4 (3 per towel)"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=default_workers())
+    parser.add_argument("--executor", choices=EXECUTORS, default="process")
+    parser.add_argument("--physics", choices=presets.names(), default=presets.DEFAULT_PRESET)
+    parser.add_argument("--out", type=Path, default=Path("out/reproduce"))
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke run: 1 experiment per table, 2-towel piles, 3 tries (a few minutes)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def parse_tables(text: str) -> tuple[int, ...]:
+    from towelsim.errors import ConfigError
+    from towelsim.experiments.protocols import TABLES
+
+    if text == "all":
+        return TABLES
+    try:
+        return tuple(sorted({int(t) for t in text.split(",")}))
+    except ValueError:
+        raise ConfigError(f"--table takes 1..6, a comma list or all, not {text!r}") from None
+
+
+def config_from_args(args: argparse.Namespace):
+    from towelsim.experiments.protocols import QUICK, ReproduceConfig
+
+    values = dict(QUICK) if args.quick else {}
+    for name in ("experiments", "towels", "tries", "max_tries"):
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    return ReproduceConfig(
+        tables=parse_tables(args.table), seed=args.seed, physics=args.physics, **values
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from towelsim.campaign import run_campaign
+    from towelsim.experiments.protocols import table_specs
+    from towelsim.run_info import run_metadata
+
+    cfg = config_from_args(args)
+    specs = table_specs(cfg)
+    meta = run_metadata(getattr(args, "_argv", None))
+    meta["config"] = dataclasses.asdict(cfg)
+    outcome = run_campaign(
+        "reproduce",
+        specs,
+        args.out,
+        meta,
+        workers=args.workers,
+        executor=args.executor,
+        progress=not args.quiet,
+    )
+    summary = write_outputs(cfg, specs, outcome, args.out, meta)
+    print(summary["headline"])
+    for key, error in outcome.errors.items():
+        print(f"experiment {key} failed: {error}")
+    print(f"-> {args.out}")
+    return 1 if outcome.errors else 0
+
+
+def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
+    """Tables, figures and the summary; returns the summary as data."""
+    from towelsim import report
+    from towelsim.experiments.paper import paper_tables
+
+    papers = paper_tables()
+    arms = {f"table_{n}": n for n in cfg.tables}
+    for arm, number in arms.items():
+        results = report.arm_results(outcome.results, arm)
+        missing = [s.key for s in specs if s.arm == arm and s.key not in outcome.results]
+        notes = report.table_notes(results, missing)
+        if number == 6 and "table_5" in arms:
+            notes.append(_paired_note(outcome.results))
+        rows = report.table_rows(results, papers[number])
+        report.write_text(out / f"table_{number}.csv", report.table_csv(rows))
+        md = report.table_markdown(number, results, papers[number], notes)
+        report.write_text(out / f"table_{number}.md", md)
+    figures = report.write_figures(outcome.results, papers, arms, out)
+    from towelsim.summary import summary_data, summary_markdown
+
+    data = summary_data(cfg, outcome, arms, papers, meta, figures)
+    report.write_text(out / "summary.json", json.dumps(data, indent=1) + "\n")
+    report.write_text(out / "summary.md", summary_markdown(data))
+    return data
+
+
+def _paired_note(results) -> str:
+    from towelsim import report
+
+    diff = report.paired_comparison(
+        report.arm_results(results, "table_5"), report.arm_results(results, "table_6")
+    )
+    return f"Table 6 minus Table 5 (same piles, paired by pile): {diff.points()}"

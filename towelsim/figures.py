@@ -1,0 +1,118 @@
+"""Figures of a reproduction (matplotlib, headless Agg backend).
+
+* :func:`grasp_pictures` — one try's grasp: the cloud with wrinkles and grasp (Figure 9 b/e
+  style) and the grasp on the depth image (Figure 9 c/f, 13 b/f), via ``planners.viz``.
+* :func:`gn_distribution` — the share of tries with GN = 0, 1, 2 per table, beside the paper's.
+* :func:`success_per_experiment` — each experiment's success rate with its Wilson interval,
+  beside the paper's.
+* :func:`gallery` — successes and failures side by side, from the kept grasp pictures.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from towelsim.stats import wilson
+
+SIM_COLOUR, PAPER_COLOUR = "tab:blue", "tab:grey"
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def grasp_pictures(grasp, cloud, camera, run_dir: Path, name: str) -> dict[str, str]:
+    """Write ``NAME_cloud.png`` and ``NAME_image.png`` under ``run_dir``; relative paths."""
+    from towelsim.planners import viz
+
+    run_dir = Path(run_dir)
+    cloud_png, image_png = f"{name}_cloud.png", f"{name}_image.png"
+    viz.plot_wrinkles(grasp, run_dir / cloud_png)
+    viz.plot_grasp_on_image(grasp, cloud, run_dir / image_png, camera=camera)
+    return {"cloud_png": cloud_png, "image_png": image_png}
+
+
+def gn_distribution(sim: dict, paper: dict, path: Path) -> Path:
+    """``sim`` and ``paper``: table label -> (gn0, gn1, gn2) counts."""
+    plt = _pyplot()
+    labels = list(sim)
+    fig, axes = plt.subplots(1, len(labels), figsize=(2.6 * len(labels), 3.0), squeeze=False)
+    x = np.arange(3)
+    for ax, label in zip(axes[0], labels, strict=True):
+        for offset, counts, colour, name in (
+            (-0.2, sim[label], SIM_COLOUR, "towelsim"),
+            (0.2, paper.get(label), PAPER_COLOUR, "paper"),
+        ):
+            if counts is None or sum(counts) == 0:
+                continue
+            ax.bar(x + offset, np.asarray(counts) / sum(counts), 0.4, color=colour, label=name)
+        ax.set_xticks(x, ["GN=0", "GN=1", "GN=2"])
+        ax.set_ylim(0, 1)
+        ax.set_title(label)
+    axes[0][0].set_ylabel("share of tries")
+    axes[0][0].legend(fontsize=8)
+    return _save(plt, fig, path)
+
+
+def success_per_experiment(sim: dict, paper: dict, path: Path) -> Path:
+    """``sim`` and ``paper``: table label -> list of (successes, tries) per experiment."""
+    plt = _pyplot()
+    labels = list(sim)
+    fig, axes = plt.subplots(1, len(labels), figsize=(2.8 * len(labels), 3.0), squeeze=False)
+    for ax, label in zip(axes[0], labels, strict=True):
+        _rates(ax, paper.get(label, []), PAPER_COLOUR, "paper", -0.15)
+        _rates(ax, sim[label], SIM_COLOUR, "towelsim", 0.15)
+        ax.set_ylim(0, 1.05)
+        ax.set_xlabel("experiment")
+        ax.set_title(label)
+    axes[0][0].set_ylabel("success rate (GN = 1)")
+    axes[0][0].legend(fontsize=8)
+    return _save(plt, fig, path)
+
+
+def _rates(ax, rows, colour: str, name: str, offset: float) -> None:
+    rows = [(s, n) for s, n in rows if n > 0]
+    if not rows:
+        return
+    cis = [wilson(s, n) for s, n in rows]
+    x = np.arange(1, len(rows) + 1) + offset
+    y = np.array([c.estimate for c in cis])
+    err = np.array([[c.estimate - c.low for c in cis], [c.high - c.estimate for c in cis]])
+    ax.errorbar(x, y, yerr=err, fmt="o", color=colour, ms=4, capsize=2, label=name)
+
+
+def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3) -> Path | None:
+    """Up to ``per_outcome`` successes and failures, each as cloud + image panels."""
+    chosen = [e for e in entries if e["outcome"] == "success"][:per_outcome]
+    chosen += [e for e in entries if e["outcome"] == "failure"][:per_outcome]
+    if not chosen:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(chosen), 2, figsize=(8, 3.3 * len(chosen)), squeeze=False)
+    for row, entry in zip(axes, chosen, strict=True):
+        for ax, key in zip(row, ("cloud_png", "image_png"), strict=True):
+            ax.imshow(plt.imread(Path(run_dir) / entry[key]))
+            ax.axis("off")
+        row[0].set_title(_caption(entry), fontsize=9, loc="left")
+    return _save(plt, fig, path)
+
+
+def _caption(entry: dict) -> str:
+    outcome = "success" if entry["outcome"] == "success" else f"failure: {entry['failure']}"
+    return f"{entry['label']} try {entry['try_index'] + 1}: GN = {entry['gn']} ({outcome})"
+
+
+def _save(plt, fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
