@@ -8,3 +8,9 @@ environment variable, compiles nothing and downloads nothing.
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+# Register the Gymnasium environments (by entry-point string: nothing is compiled or
+# imported from MuJoCo here). ``gymnasium.register_envs(towelsim)`` works as well.
+from towelsim.envs.registration import register_envs as _register_envs  # noqa: E402
+
+_register_envs()

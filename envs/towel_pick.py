@@ -1,0 +1,272 @@
+"""``TowelPickEnv``: one step is one pick try on a seeded pile of towels."""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from towelsim.errors import SimulationUnstableError
+from towelsim.grasp import Picker, PickResult
+from towelsim.outcome import Failure
+from towelsim.presets import get_preset
+from towelsim.scene import TowelScene
+from towelsim.sensor import D435
+
+from .actions import ViewGeometry, action_space, grasp_from_action
+from .config import TowelPickConfig
+from .observations import (
+    decimate,
+    make_observation,
+    observation_space,
+    sensor_config,
+    subsample,
+    with_decimation,
+)
+from .pile_cache import PileSource
+
+#: new piles tried when dropping one goes unstable, before reset gives up
+PILE_ATTEMPTS = 3
+
+
+class TowelPickEnv(gym.Env):
+    """Pick one towel at a time from a pile, seen by a simulated RealSense D435.
+
+    ## Description
+
+    The paper's setting (Wang et al., *Picking Towels in Point Clouds*, Sensors 2019): a
+    pile of terry towels (MuJoCo flex cloth) in a laundry basket or on a table, a D435
+    looking straight down, and a UR5e with a two-finger friction gripper. Every step is
+    one pick try, executed by the grasp primitive ``towelsim.grasp.Picker``: pre-grasp
+    10 cm above the grasp, a straight descent along the camera's optical axis to 10 mm
+    past the grasp point, closing under a 20 N force limit, a 40 cm lift, a 1 s hold, GN
+    read, lifted towels taken out of the pile, the pile re-settles. The physics is
+    the named preset's (``towelsim.presets``); nothing is scripted.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: ``(u, v, w)``; with ``action_width=True``
+    ``Box(-1, 1, (4,), float32)``: ``(u, v, w, width)``.
+
+    | index | meaning | mapping |
+    |---|---|---|
+    | 0 | u, image column | -1 = first column centre, +1 = last (observed image) |
+    | 1 | v, image row | -1 = first row centre, +1 = last |
+    | 2 | w, rotation about the approach | ``w * pi/2`` rad from the camera x axis |
+    | 3 | opening width (optional) | linear onto ``width_range`` (m) |
+
+    The grasp point is the observed depth at (u, v), deprojected (``towelsim.envs.actions``).
+    An invalid pixel (depth 0) is replaced by the nearest valid one within
+    ``hole_radius`` pixels; with none, or a point outside the scene's ROI (``roi_only``),
+    the try is not executed: ``failure = "no_grasp"``, reward 0, the pile unchanged.
+
+    ## Observation Space
+
+    ``Dict``: ``"depth"``, ``Box(0, 3, (H, W), float32)``, metres with the D435 noise
+    model, 0 = no depth; H × W = 480 × 848 (or 480 × 640) divided by ``decimation``.
+    Optional ``"cloud"`` (``Box((H, W, 3), float32)``, camera frame, 0 where invalid) and
+    ``"roi_mask"`` (``MultiBinary((H, W))``). The camera intrinsics of the observed
+    image, the camera pose and the ROI are ``env.unwrapped.view`` and ``info["view"]``.
+    Ground truth (towel id per pixel) is only in ``info["towel_ids"]``.
+
+    ## Rewards
+
+    +1 for GN = 1 (exactly one towel lifted: the paper's success), 0 for GN = 0
+    (including tries not executed), ``-double_grasp_penalty`` for GN >= 2 (default 0.5).
+
+    ## Starting State
+
+    ``reset(seed=...)`` draws a pile seed from the environment's generator and drops
+    ``num_towels`` towels one by one, each crumpled by a seeded pre-deformation, until the
+    pile is at rest; the same seed gives the same pile and the same first observation, bit
+    for bit on the same machine. ``options={"pile_seed": s}`` picks the pile directly. With
+    ``pile_cache`` the settled pile is read from disk when it was built before (identical
+    to building it again). Dropping is retried with the next pile seed (up to 3 piles) if
+    the simulation goes unstable.
+
+    ## Episode End
+
+    Terminated when the pile is empty (every towel lifted out). Truncated after
+    ``max_tries`` tries (default: 2 per towel).
+
+    ## Arguments
+
+    ``gymnasium.make("towelsim/TowelPickTable-v0", render_mode=None, **kwargs)``, where
+    ``kwargs`` are fields of :class:`~towelsim.envs.TowelPickConfig` (``scene``, ``towel``,
+    ``num_towels``, ``preset``, ``resolution``, ``decimation``, ``noise``,
+    ``observe_cloud``, ``observe_roi_mask``, ``action_width``, ``width``, ``width_range``,
+    ``roi_only``, ``hole_radius``, ``double_grasp_penalty``, ``max_tries``,
+    ``pile_cache``, ``info_ids``, ``info_timings``, ``render_size``), or ``config=`` a whole
+    ``TowelPickConfig``. ``render_mode``: ``"rgb_array"`` (side view of the scene, uint8
+    (h, w, 3)) or ``"depth_array"`` (exact D435 depth at the sensor resolution, float32 m).
+
+    ``info`` of every step: ``gn``, ``lifted`` (towel ids), ``failure`` (a
+    ``towelsim.outcome.Failure`` value), ``grasp`` (the executed grasp: pixel, world
+    position, approach, closing direction, w, width; ``None`` if not executed),
+    ``detail``, ``towels_left``, ``tries``, ``sim_time_s``, ``pile_seed``, ``view``,
+    ``towel_ids`` (``info_ids``) and ``timings`` (``info_timings``: wall seconds of the
+    capture and of every pick phase).
+
+    ## Version History
+
+    * v0: first version (towelsim 0.1).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 1}
+
+    def __init__(
+        self, render_mode: str | None = None, config: TowelPickConfig | None = None, **kwargs
+    ):
+        self.cfg = (config or TowelPickConfig()).replace(**kwargs)
+        self.cfg.validate()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise gym.error.Error(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.preset = get_preset(self.cfg.preset)
+        self.action_space = action_space(self.cfg)
+        self.observation_space = observation_space(self.cfg)
+        self.piles = PileSource(self.cfg.pile_cache)
+        self.scene: TowelScene | None = None
+        self.view: ViewGeometry | None = None
+        self._sensor: D435 | None = None
+        self._side = None
+        self._picker: Picker | None = None
+        self._depth: np.ndarray | None = None
+        self._tries = 0
+        self._pile_seed = -1
+        self._pile_info: dict = {}
+
+    # -- episode -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        t0 = time.perf_counter()
+        pile_seed = options.get("pile_seed")
+        if pile_seed is None:
+            pile_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self._new_pile(int(pile_seed))
+        self._tries = 0
+        wall = {"pile_s": round(time.perf_counter() - t0, 4)}
+        obs = self._observe(wall)
+        info = self._info(wall)
+        info["pile"] = dict(self._pile_info)
+        return obs, info
+
+    def step(self, action):
+        if self.scene is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        grasp = grasp_from_action(action, self._depth, self.view, self.cfg)
+        t0 = time.perf_counter()
+        if isinstance(grasp, str):
+            result = PickResult(0, [], Failure.NO_GRASP, detail=grasp)
+            grasp = None
+        else:
+            result = self._picker.pick(grasp.position, grasp.approach, grasp.closing, grasp.width)
+        wall = {"pick_s": round(time.perf_counter() - t0, 4), **result.phase_wall_s}
+        self._tries += 1
+        terminated = not self.scene.in_pile
+        truncated = not terminated and self._tries >= self.cfg.tries_limit
+        obs = self._observe(wall)
+        info = self._info(wall)
+        info.update(
+            gn=int(result.gn),
+            lifted=[int(i) for i in result.lifted],
+            failure=result.failure.value,
+            grasp=None if grasp is None else grasp.to_dict(),
+            detail=result.detail,
+            sim_time_s=round(float(result.sim_time_s), 6),
+        )
+        return obs, self.reward(result.gn), terminated, truncated, info
+
+    def reward(self, gn: int) -> float:
+        """+1 for GN = 1, 0 for GN = 0, ``-double_grasp_penalty`` for GN >= 2."""
+        if gn == 1:
+            return 1.0
+        return -float(self.cfg.double_grasp_penalty) if gn >= 2 else 0.0
+
+    # -- building ------------------------------------------------------------------------------
+    def scene_config(self, pile_seed: int):
+        """The ``SceneConfig`` of the pile with seed ``pile_seed`` (robot included)."""
+        c = self.cfg
+        return self.preset.scene_config(
+            scene=c.scene, towel=c.towel, num_towels=c.num_towels, seed=pile_seed, robot=True
+        )
+
+    def _new_pile(self, pile_seed: int) -> None:
+        self._close_scene()
+        for attempt in range(PILE_ATTEMPTS):
+            try:
+                self.scene = self.piles.get(self.scene_config(pile_seed + attempt))
+                break
+            except SimulationUnstableError:
+                if attempt == PILE_ATTEMPTS - 1:
+                    raise
+        self._pile_seed = self.scene.cfg.seed
+        self._pile_info = dict(self.scene.settle_info, attempts=attempt + 1)
+        self._sensor = D435(self.scene.model, sensor_config(self.cfg))
+        self._picker = Picker(self.scene, self.preset.pick_config())
+        pose = self._sensor.pose(self.scene.data)
+        self.view = with_decimation(
+            ViewGeometry(self._sensor.intrinsics, pose, self.scene.layout.roi), self.cfg
+        )
+
+    def _observe(self, wall: dict) -> dict:
+        t0 = time.perf_counter()
+        frame = self._sensor.capture(self.scene.data, self.np_random)
+        self._depth = decimate(frame.depth, self.cfg.decimation)
+        wall["capture_s"] = round(time.perf_counter() - t0, 4)
+        return make_observation(self._depth, self.view, self.cfg)
+
+    def _info(self, wall: dict) -> dict:
+        info = {
+            "towels_left": len(self.scene.in_pile),
+            "tries": self._tries,
+            "pile_seed": self._pile_seed,
+            "view": self.view.to_dict(),
+        }
+        if self.cfg.info_ids:
+            info["towel_ids"] = self.towel_ids()
+        if self.cfg.info_timings:
+            info["timings"] = dict(wall)
+        return info
+
+    def towel_ids(self) -> np.ndarray:
+        """Ground truth: the towel id + 1 seen at every observed pixel (0 = no towel)."""
+        flex = {t.flex_id: i for i, t in enumerate(self.scene.towels)}
+        ids = self._sensor.render_segmentation(self.scene.data, flex)
+        return subsample(ids, self.cfg.decimation)
+
+    # -- rendering -----------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: pass render_mode to make()")
+            return None
+        if self.scene is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        if self.render_mode == "depth_array":
+            return self._sensor.render_depth(self.scene.data).astype(np.float32)
+        return self._side_view()
+
+    def _side_view(self) -> np.ndarray:
+        if self._side is None:
+            from towelsim.video import SideCamera
+
+            lookat = [0.0, 0.0, self.scene.layout.support_height + 0.1]
+            self._side = SideCamera(
+                self.scene.model, self.scene.data, lookat, size=self.cfg.render_size
+            )
+        self._side.snap()
+        self._side.labels.clear()
+        return self._side.frames.pop()
+
+    def close(self) -> None:
+        self._close_scene()
+        super().close()
+
+    def _close_scene(self) -> None:
+        for viewer in (self._sensor, self._side):
+            if viewer is not None:
+                viewer.close()
+        self._sensor = self._side = None
+        self.scene = self._picker = None
