@@ -82,7 +82,14 @@ def run_campaign(
 ) -> CampaignResult:
     """Run (or resume) every experiment of ``specs`` in ``run_dir``."""
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        with checkpoint.exclusive(run_dir, wait=False):
+            return _run_locked(kind, specs, run_dir, meta, workers, executor, progress)
+    except BlockingIOError:
+        raise ConfigError(f"{run_dir} is in use by another running towelsim process") from None
+
+
+def _run_locked(kind, specs, run_dir, meta, workers, executor, progress) -> CampaignResult:
     claim_run_dir(run_dir, identity(kind, specs), meta)
     dropped = checkpoint.repair_log(run_dir / LOG, run_dir / "experiments")
     done = {s.key: checkpoint.committed_tries(experiment_dir(run_dir, s)) for s in specs}

@@ -14,12 +14,28 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 from pathlib import Path
 
 CHECKPOINT = "checkpoint.json"
 RESULT = "result.json"
+
+
+@contextlib.contextmanager
+def exclusive(directory: Path, wait: bool = True):
+    """Hold an exclusive ``flock`` on ``directory/.lock`` while in the block; without
+    ``wait``, ``BlockingIOError`` if another process holds it."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    with (directory / ".lock").open("a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def write_atomic(path: Path, text: str) -> None:

@@ -20,6 +20,8 @@ import concurrent.futures
 import multiprocessing
 import os
 import queue as queue_module
+import threading
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -83,7 +85,9 @@ def _pool(specs, run_dir, workers, on_try):
     context = multiprocessing.get_context("spawn")
     with context.Manager() as manager:
         tries = manager.Queue()
-        pool = concurrent.futures.ProcessPoolExecutor(min(workers, len(specs)), context)
+        pool = concurrent.futures.ProcessPoolExecutor(
+            min(workers, len(specs)), context, initializer=watch_parent
+        )
         with pool:
             futures = {pool.submit(run_experiment, s, run_dir, tries): s for s in specs}
             pending = set(futures)
@@ -93,6 +97,21 @@ def _pool(specs, run_dir, workers, on_try):
                 for future in done:
                     yield futures[future], _outcome(future)
             _drain(tries, on_try)
+
+
+def watch_parent(interval: float = 0.5) -> None:
+    """In a pool worker: exit at once when the parent process is gone (killed), so no
+    orphan keeps writing into a run directory that a restarted run is resuming."""
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+
+    def watch() -> None:
+        while parent.is_alive():
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="towelsim-watch-parent", daemon=True).start()
 
 
 def _drain(tries, on_try) -> None:

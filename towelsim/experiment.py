@@ -62,12 +62,14 @@ def run_experiment(spec: ExperimentSpec, run_dir: Path, report=None) -> Experime
     done = exp_dir / checkpoint.RESULT
     if done.exists():
         return ExperimentResult.from_dict(checkpoint.read_json(done))
-    job = _Job(spec, run_dir, exp_dir, report)
-    result = job.run()
-    checkpoint.write_json(done, result.to_dict())
-    for state in exp_dir.glob("state_*.npz"):
-        state.unlink()
-    (exp_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)
+    with checkpoint.exclusive(exp_dir):  # waits for a dying run still on this experiment
+        if done.exists():
+            return ExperimentResult.from_dict(checkpoint.read_json(done))
+        result = _Job(spec, run_dir, exp_dir, report).run()
+        checkpoint.write_json(done, result.to_dict())
+        for state in exp_dir.glob("state_*.npz"):
+            state.unlink()
+        (exp_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)
     return result
 
 

@@ -48,7 +48,7 @@ class Interval:
         return f"{e:+.{digits}f} pt [{lo:+.{digits}f}, {hi:+.{digits}f}]"
 
     def excludes_zero(self) -> bool:
-        return self.low > 0 or self.high < 0
+        return bool(self.low > 0 or self.high < 0)
 
 
 def wilson(successes: int, tries: int, z: float = Z95) -> Interval:

@@ -1,0 +1,129 @@
+"""``towelsim reproduce`` end to end on one-towel piles: outputs, workers = serial, resume.
+
+The reference run (module fixture) is Table 6 with two one-towel piles of three tries each
+(a success empties the pile, so refills happen). Other runs are compared with it try by
+try: a process pool, and a run killed mid-way and restarted.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from towelsim.cli import main
+
+ARGS = ["reproduce", "--table", "6", "--towels", "1", "--seed", "3", "--quiet"]
+OUTCOME = ("try_index", "gn", "lifted", "failure", "grasp", "towels_before", "no_grasp_reason")
+
+
+def _reproduce(out, *extra) -> int:
+    return main([*ARGS, "--out", str(out), *extra])
+
+
+def _next_try(path) -> int:
+    try:
+        return json.loads(path.read_text())["next_try"]
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
+def _outcomes(out) -> dict:
+    """Per experiment, what each try did (no timings), from the results."""
+    found = {}
+    for path in sorted((out / "experiments").glob("*/result.json")):
+        result = json.loads(path.read_text())
+        records = result["records"]
+        for r in records:
+            if r["grasp"]:
+                r["grasp"].pop("timings_ms", None)
+        found[path.parent.name] = [{k: r[k] for k in OUTCOME} for r in records]
+    return found
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    assert _reproduce(out, "--experiments", "2", "--tries", "3", "--workers", "1") == 0
+    return out
+
+
+def test_outputs_are_written_in_the_papers_format(serial):
+    for name in ("table_6.md", "table_6.csv", "summary.md", "summary.json", "tries.jsonl"):
+        assert (serial / name).stat().st_size > 0, name
+    for name in ("gn_distribution.png", "success_per_experiment.png", "gallery.png"):
+        assert (serial / name).stat().st_size > 0, name
+    rows = list(csv.DictReader((serial / "table_6.csv").open()))
+    assert [r["experiment"] for r in rows] == ["1", "2", "total"]
+    assert all(int(r["tries"]) == 3 for r in rows[:2]) and rows[2]["tries"] == "6"
+    assert rows[0]["paper_gn1"] == "17" and rows[2]["paper_tries"] == "100"
+    for r in rows:
+        assert int(r["gn0"]) + int(r["gn1"]) + int(r["gn2"]) == int(r["tries"])
+        assert float(r["ci_low"]) <= float(r["success_rate"]) <= float(r["ci_high"])
+    md = (serial / "table_6.md").read_text()
+    assert "| Experiment No. | GN = 0 | GN = 1 | GN = 2 | GN = 0,1,2 |" in md
+    assert "**75.0% [65.7, 82.5]**" in md  # the paper's total with its Wilson interval
+    summary = json.loads((serial / "summary.json").read_text())
+    assert summary["run"]["git_revision"] and summary["run"]["machine"]
+    assert summary["run"]["config"]["physics"] == "reference"
+    assert "towelsim reproduce --table 6" in summary["run"]["command"]
+
+
+def test_every_try_is_logged_once_and_refills_are_reported(serial):
+    lines = [json.loads(x) for x in (serial / "tries.jsonl").read_text().splitlines()]
+    keys = [(r["experiment_key"], r["try_index"]) for r in lines]
+    assert sorted(keys) == [(f"table_6_e0{e}", k) for e in (1, 2) for k in range(3)]
+    outcomes = _outcomes(serial)
+    results = [json.loads(p.read_text()) for p in (serial / "experiments").glob("*/result.json")]
+    for result in results:
+        successes_before_last = sum(r["gn"] >= 1 for r in result["records"][:-1])
+        assert result["refills"] == successes_before_last  # one towel: each success empties it
+        assert len(result["gallery"]) <= 2
+    assert set(outcomes) == {"table_6_e01", "table_6_e02"}
+    assert not list((serial / "experiments").glob("*/state_*.npz"))
+
+
+def test_a_process_pool_gives_the_serial_results(serial, tmp_path):
+    # two tries per pile: the first two tries of the serial run's three
+    assert _reproduce(tmp_path, "--experiments", "2", "--tries", "2", "--workers", "2") == 0
+    pooled, reference = _outcomes(tmp_path), _outcomes(serial)
+    assert pooled == {k: v[:2] for k, v in reference.items()}
+
+
+def test_other_arguments_in_the_same_directory_are_refused(serial, capsys):
+    assert _reproduce(serial, "--experiments", "2", "--tries", "4", "--workers", "1") == 2
+    assert "other arguments" in capsys.readouterr().err
+
+
+def test_killed_and_restarted_it_resumes_with_the_same_results(serial, tmp_path):
+    cmd = [sys.executable, "-m", "towelsim.cli", *ARGS, "--out", str(tmp_path)]
+    cmd += ["--experiments", "1", "--tries", "3", "--workers", "1"]
+    proc = subprocess.Popen(
+        cmd, env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    )
+    log = tmp_path / "tries.jsonl"
+    saved = tmp_path / "experiments" / "table_6_e01" / "checkpoint.json"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if _next_try(saved) >= 1:  # the first try is committed: kill during the second
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert not (tmp_path / "experiments" / "table_6_e01" / "result.json").exists()
+    first = [json.loads(x) for x in log.read_text().splitlines() if x.strip()]
+
+    assert _reproduce(tmp_path, "--experiments", "1", "--tries", "3", "--workers", "1") == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["run"]["resumed_tries"] >= 1
+    assert _outcomes(tmp_path)["table_6_e01"] == _outcomes(serial)["table_6_e01"]
+    lines = [json.loads(x) for x in log.read_text().splitlines()]
+    assert [r["try_index"] for r in lines] == [0, 1, 2]
+    assert lines[0]["wall_s"] == first[0]["wall_s"]  # the first try was not made again

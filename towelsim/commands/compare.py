@@ -1,0 +1,159 @@
+"""``towelsim compare``: planners against each other on the same piles (Table 5/6 protocol).
+
+Every planner gets ``--tries`` tries, made in piles of ``--tries-per-pile`` (20, as in
+Tables 5–6; refilled when a pile empties). Pile *j* is the same seeded pile, with the same
+camera noise, for every planner, so each difference is paired by pile. Writes
+``compare.md``, ``compare.json`` and ``tries.jsonl`` into ``--out``; resumable like
+``towelsim reproduce``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import json
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
+    from towelsim.executors import EXECUTORS, default_workers
+    from towelsim.layouts import LAYOUTS
+    from towelsim.towels import TOWEL_KINDS
+
+    parser.add_argument(
+        "--planners",
+        default="highest_point,convex_wrinkle",
+        help="comma-separated registered planners (towelsim.planners.names())",
+    )
+    parser.add_argument("--tries", type=int, default=100, help="tries per planner")
+    parser.add_argument("--tries-per-pile", type=int, default=20)
+    parser.add_argument("--towels", type=int, default=20, help="towels per pile")
+    parser.add_argument("--scene", choices=sorted(LAYOUTS), default="table")
+    parser.add_argument("--towel", choices=sorted(TOWEL_KINDS), default="square_towel")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=default_workers())
+    parser.add_argument("--executor", choices=EXECUTORS, default="process")
+    parser.add_argument("--physics", choices=presets.names(), default=presets.DEFAULT_PRESET)
+    parser.add_argument("--out", type=Path, default=Path("out/compare"))
+    parser.add_argument("--quiet", action="store_true")
+
+
+def run(args: argparse.Namespace) -> int:
+    from towelsim.campaign import run_campaign
+    from towelsim.experiments.protocols import CompareConfig, compare_specs
+    from towelsim.report import write_text
+    from towelsim.run_info import now, run_metadata
+
+    cfg = CompareConfig(
+        planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
+        tries=args.tries,
+        tries_per_pile=args.tries_per_pile,
+        towels=args.towels,
+        scene=args.scene,
+        towel=args.towel,
+        seed=args.seed,
+        physics=args.physics,
+    )
+    specs = compare_specs(cfg)
+    meta = {**run_metadata(getattr(args, "_argv", None)), "config": dataclasses.asdict(cfg)}
+    outcome = run_campaign(
+        "compare", specs, args.out, meta, args.workers, args.executor, not args.quiet
+    )
+    data = comparison(cfg, outcome.results)
+    data["run"] = {**meta, "finished_utc": now(), "session_wall_s": round(outcome.wall_s, 1)}
+    data["errors"] = outcome.errors
+    write_text(args.out / "compare.json", json.dumps(data, indent=1) + "\n")
+    write_text(args.out / "compare.md", markdown(data))
+    for row in data["planners"]:
+        print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
+    for pair in data["differences"]:
+        print(f"{pair['b']} - {pair['a']}: {pair['paired_text']}")
+    print(f"-> {args.out}")
+    return 1 if outcome.errors else 0
+
+
+def comparison(cfg, results) -> dict:
+    """Each planner's rate and GN shares; every pairwise difference, paired by pile."""
+    from towelsim import report
+    from towelsim.stats import unpaired_difference, wilson
+    from towelsim.tally import failure_counts, gn_counts, timings, total
+
+    rows = []
+    for planner in cfg.planners:
+        mine = report.arm_results(results, planner)
+        records = [r for res in mine for r in res.records]
+        counts = total(gn_counts(res.records) for res in mine)
+        ci = wilson(counts.gn1, counts.tries)
+        shares = [round(c / counts.tries, 4) if counts.tries else None for c in counts.as_tuple()]
+        rows.append(
+            {
+                "planner": planner,
+                "piles": len(mine),
+                "tries": counts.tries,
+                "successes": counts.gn1,
+                "gn": counts.as_tuple(),
+                "gn_shares": shares,
+                "success": _interval(ci),
+                "success_text": ci.percent(),
+                "refills": sum(res.refills for res in mine),
+                "failures": failure_counts(records),
+                "timings": timings(records),
+            }
+        )
+    pairs = []
+    for a, b in itertools.combinations(rows, 2):
+        ra, rb = (report.arm_results(results, r["planner"]) for r in (a, b))
+        paired = report.paired_comparison(ra, rb)
+        unpaired = unpaired_difference(a["successes"], a["tries"], b["successes"], b["tries"])
+        pairs.append(
+            {
+                "a": a["planner"],
+                "b": b["planner"],
+                "paired_by_pile": _interval(paired),
+                "paired_text": paired.points(),
+                "unpaired": _interval(unpaired),
+                "unpaired_text": unpaired.points(),
+                "excludes_zero": paired.excludes_zero(),
+            }
+        )
+    return {"config": dataclasses.asdict(cfg), "planners": rows, "differences": pairs}
+
+
+def _interval(ci) -> dict:
+    return {k: (round(v, 4) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
+
+
+def markdown(data: dict) -> str:
+    cfg, run = data["config"], data["run"]
+    lines = [
+        f"# Planner comparison: {', '.join(cfg['planners'])}",
+        "",
+        f"* protocol: {cfg['tries']} tries per planner in piles of {cfg['tries_per_pile']} "
+        f"tries ({cfg['towels']} {cfg['towel']} towels on the {cfg['scene']}, refilled when "
+        "empty); the same seeded piles and camera noise for every planner",
+        f"* command: `{run['command']}`",
+        f"* started {run['started_utc']}, finished {run['finished_utc']}; "
+        f"{run['session_wall_s']} s this session",
+        f"* git revision `{run['git_revision']}`; physics preset `{cfg['physics']}`; "
+        f"machine: {run['machine']}",
+        "",
+        "| planner | piles | tries | GN = 0 | GN = 1 | GN = 2 | success [95% CI] | refills |",
+        "|" + "---|" * 8,
+    ]
+    for r in data["planners"]:
+        shares = [f"{100 * s:.1f}%" if s is not None else "–" for s in r["gn_shares"]]
+        lines.append(
+            f"| {r['planner']} | {r['piles']} | {r['tries']} | {' | '.join(shares)} "
+            f"| {r['success_text']} | {r['refills']} |"
+        )
+    lines += ["", "| B minus A | paired by pile [95% CI] | unpaired (Newcombe) |", "|---|---|---|"]
+    for p in data["differences"]:
+        lines.append(f"| {p['b']} − {p['a']} | {p['paired_text']} | {p['unpaired_text']} |")
+    lines += ["", "Failure classes:", ""]
+    lines += [f"* {r['planner']}: {r['failures']}" for r in data["planners"]]
+    if data["errors"]:
+        lines += ["", "Experiments that failed:", ""]
+        lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]
+    return "\n".join(lines) + "\n"
