@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from towelsim.grasp import PickConfig, Picker
+from towelsim.robot import grasp_pose
 from towelsim.known_cases import ACROSS, DOWN, crease_apex, crease_edge, lay_flat, lay_folded
 from towelsim.outcome import Failure
 from towelsim.scene import SceneConfig, TowelScene
@@ -80,3 +81,56 @@ def test_unstable_try_is_counted_and_the_scene_restored(monkeypatch):
     np.testing.assert_array_equal(scene.data.qpos, before)
     assert scene.in_pile == [0]
     scene.step(5)  # the restored scene steps on without raising
+
+
+# -- the fast preset's levers (physics throughput) ---------------------------------------------
+def test_fold_grasp_gives_the_same_result_with_the_fast_levers(fold_result):
+    """Kinematic approach through free air and the early end of an empty lift leave a
+    successful grasp as it was, in less simulated time."""
+    scene = table_scene(1)
+    lay_folded(scene, [0])
+    cfg = PickConfig(resettle=False, approach_clearance=0.02, empty_lift_window=0.1)
+    fast = Picker(scene, cfg).pick(crease_edge(scene), DOWN, ACROSS)
+    assert fast.gn == fold_result.gn == 1 and fast.failure is Failure.NONE
+    assert fast.sim_time_s < fold_result.sim_time_s - 1.0  # most of the 2 s descent skipped
+
+
+def test_kinematic_approach_stops_short_of_the_cloth():
+    scene = table_scene(1)
+    lay_folded(scene, [0])
+    picker = Picker(scene, PickConfig(approach_clearance=0.02))
+    target = grasp_pose(picker._tcp_target(crease_edge(scene), DOWN), DOWN, ACROSS)
+    plan, why = picker._plan(target)
+    assert plan is not None, why
+    first = picker._first_near_cloth(plan["descend"])
+    assert 0 < first < len(plan["descend"])
+    top = max(scene.vertices(0)[:, 2])
+    tcp = [picker.ik.forward(q).position[2] for q in plan["descend"][first - 1 : first + 1]]
+    assert tcp[0] > top + 0.02 - 1e-3  # the last kinematic waypoint is clear ...
+    assert tcp[1] < top + 0.02 + scene.kind.radius + 0.006  # ... the next one is near
+
+
+def test_empty_lift_ends_early_with_gn_zero():
+    scene = table_scene(1)
+    lay_flat(scene)
+    ref = Picker(scene, PickConfig(resettle=False)).pick([0.0, 0.0, TABLE + 0.003], DOWN, ACROSS)
+    lay_flat(scene)
+    cfg = PickConfig(resettle=False, empty_lift_window=0.1)
+    fast = Picker(scene, cfg).pick([0.0, 0.0, TABLE + 0.003], DOWN, ACROSS)
+    assert ref.gn == fast.gn == 0
+    assert "lift ended early" in fast.detail and "hold" not in fast.phase_wall_s
+    assert fast.sim_time_s < ref.sim_time_s
+
+
+def test_deep_towels_are_frozen_for_the_try_and_thawed_after():
+    scene = table_scene(2)
+    lay_folded(scene, [0, 1])
+    contype = scene.model.flex_contype.copy()
+    cfg = PickConfig(resettle=False, freeze_depth=0.0)  # everything below the grasp point
+    frozen_during = []
+    picker = Picker(scene, cfg)
+    picker.observer = lambda phase: frozen_during.append(list(scene.frozen))
+    result = picker.pick(crease_apex(scene) + np.array([0.0, 0.0, 0.05]), DOWN, ACROSS)
+    assert any(f == [0, 1] for f in frozen_during), frozen_during
+    assert scene.frozen == [] and result.gn == 0
+    np.testing.assert_array_equal(scene.model.flex_contype, contype)

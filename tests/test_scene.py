@@ -138,3 +138,34 @@ def test_saved_pile_refuses_another_config(tmp_path):
     other = TowelScene(dataclasses.replace(cfg, seed=2))
     with pytest.raises(ConfigError, match="saved for another scene"):
         other.load(tmp_path / "pile.npz")
+
+
+def test_frozen_towel_holds_still_and_carries_the_towel_above():
+    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=3))
+    scene.drop_all()
+    scene.settle()
+    below = int(np.argmin([scene.vertices(i)[:, 2].mean() for i in scene.in_pile]))
+    above = 1 - below
+    before = [scene.vertices(i) for i in (below, above)]
+    scene.freeze([below])
+    scene.step(100)
+    assert np.abs(scene.vertices(below) - before[0]).max() < 1e-4  # immovable
+    assert np.abs(scene.vertices(above) - before[1]).max() < 5e-3  # still supported
+    contype = scene.model.flex_contype.copy()
+    scene.unfreeze()
+    assert scene.frozen == [] and not np.array_equal(contype, scene.model.flex_contype)
+    assert scene.model.body_gravcomp[scene.towels[below].body].max() == 0.0
+
+
+def test_settled_pile_sleeps_only_with_a_sleep_tolerance():
+    physics = dataclasses.replace(SceneConfig().physics, sleep_tolerance=0.1)
+    cfg = SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=0, physics=physics)
+    scene = make_pile(cfg)
+    scene.step(30)
+    assert (scene.data.tree_asleep >= 0).sum() > 0
+    scene.set_sleep(False)
+    scene.step(1)
+    assert (scene.data.tree_asleep >= 0).sum() == 0
+    plain = make_pile(dataclasses.replace(cfg, physics=SceneConfig().physics))
+    plain.step(30)
+    assert (plain.data.tree_asleep >= 0).sum() == 0

@@ -25,6 +25,10 @@ BENCHES: dict[str, tuple[str, str]] = {
     "physics": ("towelsim.experiments.bench_physics", "steps/s and settle time vs pile size"),
     "planner": ("towelsim.experiments.bench_planner", "planner latency per step"),
     "pick": ("towelsim.experiments.bench_pick", "wall time per phase of a pick try"),
+    "agreement": (
+        "towelsim.experiments.bench_agreement",
+        "GN agreement and speed of a fast physics preset against the reference",
+    ),
     "smoke": ("towelsim.experiments.bench_smoke", "CI smoke: reproduce --table all --quick, timed"),
 }
 

@@ -7,9 +7,11 @@ The phases follow the paper's Figure 1e–j:
    here, so the arm is moved *kinematically* (teleported, at rest) — unless it would touch
    a towel, in which case the try is classified ``unreachable``.
 2. **descend** (1f): straight line to the grasp pose, ``depth`` below the planner's grasp
-   point so the pads straddle the wrinkle; simulated.
+   point so the pads straddle the wrinkle; simulated (with ``approach_clearance`` set, only
+   from a few centimetres above the cloth: the stretch through free air is kinematic).
 3. **close** (1g): the gripper closes under its force limit; simulated.
-4. **lift** (1h): straight up by ``lift_height``; simulated.
+4. **lift** (1h): straight up by ``lift_height``; simulated (with ``empty_lift_window`` set,
+   it ends early, GN = 0, once nothing has touched the gripper for that long).
 5. **hold**: ``GNConfig.hold_time`` seconds still; then GN is read (``towelsim.outcome``).
 6. **carry and stand by** (1i–j): lifted towels are taken out of the pile (parked: "moved
    to the other basket"), the gripper opens and the arm returns home kinematically; the
@@ -46,6 +48,22 @@ class PickConfig:
         lift_height: how far the TCP rises after closing.
         gn: when and how GN is decided.
         resettle: let the pile settle again after the try.
+        approach_clearance: if set, the descent is *kinematic* (the arm teleported from
+            waypoint to waypoint, no simulated time) for as long as every cloth vertex near
+            the approach axis (within ``footprint_radius``) is more than this far ahead of
+            the TCP; only the rest of the descent is simulated. Exact as long as the
+            clearance exceeds what the fingers reach in one waypoint: nothing touches.
+            ``None`` simulates the whole descent (the reference).
+        footprint_radius: radius (m) around the approach axis that the gripper sweeps
+            (the 130 mm palm and the fingers fit inside 0.10 m).
+        empty_lift_window: if set, the lift ends, with GN = 0, once no robot geom has
+            touched cloth for this long (s): nothing can come up any more. ``None`` always
+            lifts and holds to the end (the reference).
+        freeze_depth: if set, towels lying entirely more than this far (m) below the grasp
+            point are *frozen* for the try (:meth:`TowelScene.freeze`: they support and rub
+            on the towels above but do not move, and their contacts with each other and the
+            container are skipped); they thaw before the pile re-settles. ``None`` simulates
+            every towel (the reference).
     """
 
     pre_grasp_height: float = 0.10
@@ -57,6 +75,10 @@ class PickConfig:
     lift_height: float = 0.40
     gn: GNConfig = dataclasses.field(default_factory=GNConfig)
     resettle: bool = True
+    approach_clearance: float | None = None
+    footprint_radius: float = 0.10
+    empty_lift_window: float | None = None
+    freeze_depth: float | None = None
 
 
 @dataclasses.dataclass
@@ -90,6 +112,7 @@ class Picker:
         #: called with the phase name as the simulation advances (e.g. a video recorder)
         self.observer: Callable[[str], None] | None = None
         self._phase = ""
+        self._empty_lift = False
 
     # -- the try ---------------------------------------------------------------------------
     def pick(self, position, approach, closing, width: float = 0.030) -> PickResult:
@@ -102,29 +125,46 @@ class Picker:
         plan, why = self._plan(target)
         if plan is None:
             return PickResult(0, [], Failure.UNREACHABLE, detail=why)
+        if self.cfg.freeze_depth is not None:
+            self._freeze_below(float(np.asarray(position)[2]) - self.cfg.freeze_depth)
         try:
             self._timed(walls, "pre_grasp", self._to_pre_grasp, plan["pre"], width)
             if self._touches_cloth():
                 self._stand_by()
+                self.scene.unfreeze()
                 return PickResult(0, [], Failure.UNREACHABLE, detail="pre-grasp pose in the pile")
-            self._timed(walls, "descend", self._follow, plan["descend"], self.cfg.descend_speed)
+            self._timed(walls, "descend", self._descend, plan["descend"])
             self._timed(walls, "close", self._close)
             pinched = self._pinched()
-            self._timed(walls, "lift", self._follow, plan["lift"], self.cfg.lift_speed)
-            self._timed(walls, "hold", self._run, self.cfg.gn.hold_time)
-            lifted = self._lifted()
+            self._timed(walls, "lift", self._lift, plan["lift"])
+            if self._empty_lift:
+                lifted = []
+            else:
+                self._timed(walls, "hold", self._run, self.cfg.gn.hold_time)
+                lifted = self._lifted()
+            self.scene.unfreeze()
             self._timed(walls, "carry", self._carry, lifted)
             if self.cfg.resettle:
                 self._timed(walls, "resettle", self.scene.settle)
         except SimulationUnstableError as err:
             # Reported and counted, never hidden: the scene goes back to its state before
             # the try, so the next try starts from a sound pile.
+            self.scene.unfreeze()
             self.scene.restore(snapshot)
             return PickResult(0, [], Failure.UNSTABLE, phase_wall_s=walls, detail=str(err))
         failure = _classify(len(lifted), pinched)
+        detail = ""
+        if self._empty_lift:
+            detail = (
+                f"lift ended early: no cloth touched the gripper for {self.cfg.empty_lift_window} s"
+            )
         return PickResult(
-            len(lifted), lifted, failure, pinched, walls, self.scene.data.time - t_sim
+            len(lifted), lifted, failure, pinched, walls, self.scene.data.time - t_sim, detail
         )
+
+    def _freeze_below(self, z: float) -> None:
+        deep = [i for i in self.scene.in_pile if self.scene.vertices(i)[:, 2].max() < z]
+        self.scene.freeze(deep)
 
     # -- planning ----------------------------------------------------------------------------
     def _tcp_target(self, position, approach) -> np.ndarray:
@@ -177,14 +217,68 @@ class Picker:
         self.robot.set_opening(m, d, width)
         self.robot.move_arm(m, d, q)
 
-    def _follow(self, qs: np.ndarray, speed: float, spacing: float = 0.005) -> None:
-        """Servo along waypoints ``spacing`` apart at ``speed``, then let the arm settle."""
+    def _follow(
+        self,
+        qs: np.ndarray,
+        speed: float,
+        spacing: float = 0.005,
+        stop: Callable[[], bool] | None = None,
+    ) -> bool:
+        """Servo along waypoints ``spacing`` apart at ``speed``, then let the arm settle.
+
+        ``stop`` is asked after every waypoint; if it says yes, the motion ends there.
+        Returns whether it was stopped."""
         dt = self.scene.model.opt.timestep
         steps = max(1, round(spacing / speed / dt))
         for q in qs:
             self.robot.set_arm_target(self.scene.data, q)
             self._step(steps)
+            if stop is not None and stop():
+                return True
         self._run(0.1)
+        return False
+
+    def _descend(self, qs: np.ndarray) -> None:
+        """The descent: kinematic while no cloth is near (``approach_clearance``), then
+        simulated at ``descend_speed``."""
+        first = self._first_near_cloth(qs) if self.cfg.approach_clearance is not None else 0
+        if first > 1:
+            m, d = self.scene.model, self.scene.data
+            self.robot.move_arm(m, d, qs[first - 1])
+        self._follow(qs[max(first - 1, 0) :], self.cfg.descend_speed)
+
+    def _first_near_cloth(self, qs: np.ndarray) -> int:
+        """Index of the first waypoint whose TCP is within ``approach_clearance`` of a cloth
+        vertex in the gripper's footprint (``len(qs)`` if none is)."""
+        ids = self.scene.in_pile
+        if not ids:
+            return len(qs)
+        cloth = np.concatenate([self.scene.vertices(i) for i in ids])
+        margin = self.cfg.approach_clearance + self.scene.kind.radius
+        for k, q in enumerate(qs):
+            pose = self.ik.forward(q)
+            rel = cloth - pose.position
+            ahead = rel @ pose.approach
+            radial = np.linalg.norm(rel - ahead[:, None] * pose.approach, axis=1)
+            if np.any((radial < self.cfg.footprint_radius) & (ahead < margin)):
+                return k
+        return len(qs)
+
+    def _lift(self, qs: np.ndarray) -> None:
+        self._empty_lift = False
+        window = self.cfg.empty_lift_window
+        if window is None:
+            self._follow(qs, self.cfg.lift_speed)
+            return
+        d = self.scene.data
+        last_touch = [d.time]
+
+        def nothing_held() -> bool:
+            if self._touches_cloth():
+                last_touch[0] = d.time
+            return d.time - last_touch[0] >= window
+
+        self._empty_lift = self._follow(qs, self.cfg.lift_speed, stop=nothing_held)
 
     def _close(self) -> None:
         self.robot.set_gripper_target(self.scene.data, 0.0)

@@ -45,7 +45,17 @@ REFERENCE = Preset(
     description="5 ms steps, CG 50 iterations, elliptic cones, 3 cm towel mesh",
 )
 
-PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE,)}
+FAST = Preset(
+    name="fast",
+    physics=PhysicsConfig(iterations=20, tolerance=1e-4, sleep_tolerance=0.1),
+    pick=PickConfig(approach_clearance=0.02, empty_lift_window=0.1),
+    description=(
+        "reference mesh and timestep; CG stopped at 20 iterations or 1e-4; a settled pile "
+        "sleeps until touched; kinematic approach through free air; an empty lift ends early"
+    ),
+)
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST)}
 
 #: the preset commands use unless told otherwise
 DEFAULT_PRESET = "reference"

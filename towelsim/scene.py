@@ -30,6 +30,9 @@ from towelsim.layouts import Layout, get_layout
 from towelsim.stability import StabilityMonitor
 from towelsim.towels import TowelKind, get_towel_kind
 
+#: Collision bits while some towels are frozen: frozen towels touch active towels only.
+_ACTIVE_BITS, _FROZEN_BITS = (1, 3), (2, 0)
+
 #: Where parked towels wait: far from the scene, one above the other.
 PARK_ORIGIN = np.array([6.0, 0.0, 4.0])
 PARK_SPACING = 0.05
@@ -53,6 +56,10 @@ class PhysicsConfig:
     tolerance: float = 1e-6
     cone: str = "elliptic"
     impratio: float = 10.0
+    #: if set, a pile that :meth:`TowelScene.settle` found at rest is allowed to *sleep*
+    #: (MuJoCo's sleeping islands) with this velocity tolerance (m/s) until it is touched;
+    #: settling itself always runs awake, so sleep never decides when a pile is at rest.
+    sleep_tolerance: float | None = None
     #: arena memory per flex vertex (bytes); flat-stacked cloth makes ~15 contacts/vertex.
     memory_per_vertex: int = 200_000
     memory_base: int = 64 << 20
@@ -137,13 +144,18 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
 
 
 def _set_options(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
-    spec.option.timestep = physics.timestep
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_DISCRETE
-    spec.option.solver = getattr(mujoco.mjtSolver, f"mjSOL_{physics.solver.upper()}")
-    spec.option.iterations = physics.iterations
-    spec.option.tolerance = physics.tolerance
-    spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{physics.cone.upper()}")
-    spec.option.impratio = physics.impratio
+    _write_options(spec.option, physics)
+
+
+def _write_options(opt, physics: PhysicsConfig) -> None:
+    """Write the solver settings into an ``mjOption`` (a spec's or a compiled model's)."""
+    opt.timestep = physics.timestep
+    opt.integrator = mujoco.mjtIntegrator.mjINT_DISCRETE
+    opt.solver = getattr(mujoco.mjtSolver, f"mjSOL_{physics.solver.upper()}")
+    opt.iterations = physics.iterations
+    opt.tolerance = physics.tolerance
+    opt.cone = getattr(mujoco.mjtCone, f"mjCONE_{physics.cone.upper()}")
+    opt.impratio = physics.impratio
 
 
 def _add_towel(spec: mujoco.MjSpec, kind: TowelKind, index: int, spacing: float) -> None:
@@ -218,6 +230,9 @@ class TowelScene:
         self.towels = [self._index(i) for i in range(cfg.num_towels)]
         self.in_pile: list[int] = []
         self.monitor = StabilityMonitor(self.model, self.layout.bounds, seed=cfg.seed)
+        self.frozen: list[int] = []
+        self._unfrozen = (self.model.flex_contype.copy(), self.model.flex_conaffinity.copy())
+        self._pinned: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.settle_info: dict = {}
 
     # -- bookkeeping -----------------------------------------------------------------
@@ -380,8 +395,73 @@ class TowelScene:
         every = self.cfg.settle.check_every
         for k in range(n):
             mujoco.mj_step(self.model, self.data)
+            if self._pinned is not None:
+                qpos, pinned, dof = self._pinned
+                self.data.qpos[qpos] = pinned
+                self.data.qvel[dof] = 0.0
             if (k + 1) % every == 0 or k == n - 1:
                 self.monitor.check(self.data, self._active_vertices())
+
+    def freeze(self, towels: list[int]) -> None:
+        """Make towels deep in the pile part of the support for a while.
+
+        A frozen towel keeps its shape and place: gravity compensated, its vertices are put
+        back where they were, at rest, after every step (:meth:`step`), and it collides only
+        with towels that are not frozen — not with other frozen towels, itself or the
+        container, whose contacts (most of a pile's) are skipped. Towels above still rest on
+        it and rub on it. :meth:`unfreeze` gives it back its dynamics, where it left off.
+        """
+        m, d = self.model, self.data
+        contype, conaffinity = self._unfrozen
+        for i in self.in_pile:
+            f = self.towels[i].flex_id
+            bits = _FROZEN_BITS if i in towels else _ACTIVE_BITS
+            m.flex_contype[f] = contype[f] & ~3 | bits[0]
+            m.flex_conaffinity[f] = conaffinity[f] & ~3 | bits[1]
+        for i in towels:
+            t = self.towels[i]
+            m.body_gravcomp[t.body] = 1.0
+            d.qvel[t.dof] = 0.0
+        self.frozen = list(towels)
+        self._pinned = None
+        if towels:
+            qpos = np.concatenate([self.towels[i].qpos.ravel() for i in towels])
+            dof = np.concatenate([self.towels[i].dof.ravel() for i in towels])
+            self._pinned = (qpos, d.qpos[qpos].copy(), dof)
+        mujoco.mj_forward(m, d)
+
+    def unfreeze(self) -> None:
+        """Undo :meth:`freeze`."""
+        m = self.model
+        contype, conaffinity = self._unfrozen
+        m.flex_contype[:] = contype
+        m.flex_conaffinity[:] = conaffinity
+        for i in self.frozen:
+            m.body_gravcomp[self.towels[i].body] = 0.0
+        self.frozen = []
+        self._pinned = None
+        mujoco.mj_forward(m, self.data)
+
+    def set_physics(self, physics: PhysicsConfig) -> None:
+        """Switch the solver settings of the compiled model (same mesh, same state), e.g. to
+        run the same pile under the reference and a fast configuration."""
+        _write_options(self.model.opt, physics)
+        self.cfg = dataclasses.replace(self.cfg, physics=physics)
+        self.set_sleep(False)
+
+    def set_sleep(self, enabled: bool) -> None:
+        """Allow (or forbid) the pile to sleep, if the physics config has a sleep tolerance.
+
+        Forbidding sleep wakes every sleeping tree at the next step; an island woken this way
+        or by contact (the gripper, a falling towel) behaves as if it had been awake.
+        """
+        tol = self.cfg.physics.sleep_tolerance
+        bit = int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        if enabled and tol is not None:
+            self.model.opt.sleep_tolerance = tol
+            self.model.opt.enableflags |= bit
+        else:
+            self.model.opt.enableflags &= ~bit
 
     def _active_vertices(self) -> np.ndarray:
         if not self.in_pile:
@@ -434,6 +514,7 @@ class TowelScene:
     def drop_all(self, progress: bool = False) -> None:
         """Drop every towel, one by one: each is released once the previous one is slow."""
         s = self.cfg.settle
+        self.set_sleep(False)
         bar = _progress(progress, total=len(self.towels), desc="dropping", unit="towel")
         for i in range(len(self.towels)):
             if i in self.in_pile:
@@ -457,9 +538,11 @@ class TowelScene:
             bar.set_postfix(net_speed=f"{vmax:.3f} m/s")
 
         wall = time.perf_counter()
+        self.set_sleep(False)
         settled, sim_time = self.run_until_still(
             s.speed, s.duration, s.duration, s.max_time, on_chunk=report
         )
+        self.set_sleep(settled)
         bar.close()
         self.settle_info = {
             "settled": settled,
