@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from towelsim.grasp import PickConfig, Picker
-from towelsim.robot import grasp_pose
 from towelsim.known_cases import ACROSS, DOWN, crease_apex, crease_edge, lay_flat, lay_folded
 from towelsim.outcome import Failure
+from towelsim.robot import grasp_pose
 from towelsim.scene import SceneConfig, TowelScene
 
 TABLE = 0.75
