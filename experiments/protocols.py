@@ -76,7 +76,7 @@ class ReproduceConfig:
 
 
 #: ``--quick``: the smoke variant, a few minutes on two cores
-QUICK = {"experiments": 1, "towels": 2, "tries": 3, "max_tries": 5}
+QUICK = {"experiments": 1, "towels": 2, "tries": 3, "max_tries": 4}
 
 
 def table_specs(cfg: ReproduceConfig) -> list[ExperimentSpec]:

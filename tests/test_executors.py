@@ -31,10 +31,11 @@ def test_missing_ray_is_a_clear_config_error(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")
-def test_ray_local_mode_gives_the_serial_results(tmp_path):
+def test_ray_on_this_machine_gives_the_serial_results(tmp_path):
+    """Ray >= 2.40 has no ``local_mode``: a one-CPU local Ray instance instead."""
     import ray
 
-    ray.init(local_mode=True, num_cpus=1, include_dashboard=False, log_to_driver=False)
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     try:
         ((spec, by_ray),) = run_all(_specs(), tmp_path / "ray", executor="ray")
     finally:

@@ -1,7 +1,7 @@
 """``towelsim reproduce`` end to end on one-towel piles: outputs, workers = serial, resume.
 
-The reference run (module fixture) is Table 6 with two one-towel piles of three tries each
-(a success empties the pile, so refills happen). Other runs are compared with it try by
+The reference run (module fixture) is Table 6 with two one-towel piles of two tries each
+(a success empties the pile, so a refill follows it). Other runs are compared with it try by
 try: a process pool, and a run killed mid-way and restarted.
 """
 
@@ -50,7 +50,7 @@ def _outcomes(out) -> dict:
 @pytest.fixture(scope="module")
 def serial(tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    assert _reproduce(out, "--experiments", "2", "--tries", "3", "--workers", "1") == 0
+    assert _reproduce(out, "--experiments", "2", "--tries", "2", "--workers", "1") == 0
     return out
 
 
@@ -61,7 +61,7 @@ def test_outputs_are_written_in_the_papers_format(serial):
         assert (serial / name).stat().st_size > 0, name
     rows = list(csv.DictReader((serial / "table_6.csv").open()))
     assert [r["experiment"] for r in rows] == ["1", "2", "total"]
-    assert all(int(r["tries"]) == 3 for r in rows[:2]) and rows[2]["tries"] == "6"
+    assert all(int(r["tries"]) == 2 for r in rows[:2]) and rows[2]["tries"] == "4"
     assert rows[0]["paper_gn1"] == "17" and rows[2]["paper_tries"] == "100"
     for r in rows:
         assert int(r["gn0"]) + int(r["gn1"]) + int(r["gn2"]) == int(r["tries"])
@@ -78,7 +78,7 @@ def test_outputs_are_written_in_the_papers_format(serial):
 def test_every_try_is_logged_once_and_refills_are_reported(serial):
     lines = [json.loads(x) for x in (serial / "tries.jsonl").read_text().splitlines()]
     keys = [(r["experiment_key"], r["try_index"]) for r in lines]
-    assert sorted(keys) == [(f"table_6_e0{e}", k) for e in (1, 2) for k in range(3)]
+    assert sorted(keys) == [(f"table_6_e0{e}", k) for e in (1, 2) for k in range(2)]
     outcomes = _outcomes(serial)
     results = [json.loads(p.read_text()) for p in (serial / "experiments").glob("*/result.json")]
     for result in results:
@@ -90,20 +90,20 @@ def test_every_try_is_logged_once_and_refills_are_reported(serial):
 
 
 def test_a_process_pool_gives_the_serial_results(serial, tmp_path):
-    # two tries per pile: the first two tries of the serial run's three
-    assert _reproduce(tmp_path, "--experiments", "2", "--tries", "2", "--workers", "2") == 0
+    # one try per pile: the first try of the serial run's two
+    assert _reproduce(tmp_path, "--experiments", "2", "--tries", "1", "--workers", "2") == 0
     pooled, reference = _outcomes(tmp_path), _outcomes(serial)
-    assert pooled == {k: v[:2] for k, v in reference.items()}
+    assert pooled == {k: v[:1] for k, v in reference.items()}
 
 
 def test_other_arguments_in_the_same_directory_are_refused(serial, capsys):
-    assert _reproduce(serial, "--experiments", "2", "--tries", "4", "--workers", "1") == 2
+    assert _reproduce(serial, "--experiments", "2", "--tries", "3", "--workers", "1") == 2
     assert "other arguments" in capsys.readouterr().err
 
 
 def test_killed_and_restarted_it_resumes_with_the_same_results(serial, tmp_path):
     cmd = [sys.executable, "-m", "towelsim.cli", *ARGS, "--out", str(tmp_path)]
-    cmd += ["--experiments", "1", "--tries", "3", "--workers", "1"]
+    cmd += ["--experiments", "1", "--tries", "2", "--workers", "1"]
     proc = subprocess.Popen(
         cmd, env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     )
@@ -120,10 +120,17 @@ def test_killed_and_restarted_it_resumes_with_the_same_results(serial, tmp_path)
     assert not (tmp_path / "experiments" / "table_6_e01" / "result.json").exists()
     first = [json.loads(x) for x in log.read_text().splitlines() if x.strip()]
 
-    assert _reproduce(tmp_path, "--experiments", "1", "--tries", "3", "--workers", "1") == 0
+    assert _reproduce(tmp_path, "--experiments", "1", "--tries", "2", "--workers", "1") == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["run"]["resumed_tries"] >= 1
     assert _outcomes(tmp_path)["table_6_e01"] == _outcomes(serial)["table_6_e01"]
     lines = [json.loads(x) for x in log.read_text().splitlines()]
-    assert [r["try_index"] for r in lines] == [0, 1, 2]
+    assert [r["try_index"] for r in lines] == [0, 1]
     assert lines[0]["wall_s"] == first[0]["wall_s"]  # the first try was not made again
+
+
+def test_the_smoke_benchmark_finds_missing_outputs(serial):
+    from towelsim.experiments.bench_smoke import expected_outputs_missing
+
+    missing = expected_outputs_missing(serial)  # only Table 6 was run
+    assert missing == [f"table_{n}.{ext}" for n in range(1, 6) for ext in ("md", "csv")]

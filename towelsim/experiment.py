@@ -128,11 +128,11 @@ class _Job:
 
     def _finished(self) -> bool:
         spec, result = self.spec, self.result
-        if len(result.records) >= spec.tries:
-            result.stopped = "tries" if spec.protocol == FIXED_TRIES else "cap"
-            return True
         if spec.protocol != FIXED_TRIES and not self.scene.in_pile:
             result.stopped = "empty"
+            return True
+        if len(result.records) >= spec.tries:
+            result.stopped = "tries" if spec.protocol == FIXED_TRIES else "cap"
             return True
         return False
 

@@ -43,9 +43,9 @@ def gn_distribution(sim: dict, paper: dict, path: Path) -> Path:
     """``sim`` and ``paper``: table label -> (gn0, gn1, gn2) counts."""
     plt = _pyplot()
     labels = list(sim)
-    fig, axes = plt.subplots(1, len(labels), figsize=(2.6 * len(labels), 3.0), squeeze=False)
+    fig, axes = _grid(plt, len(labels), 3.2, 3.0)
     x = np.arange(3)
-    for ax, label in zip(axes[0], labels, strict=True):
+    for ax, label in zip(axes, labels, strict=False):
         for offset, counts, colour, name in (
             (-0.2, sim[label], SIM_COLOUR, "towelsim"),
             (0.2, paper.get(label), PAPER_COLOUR, "paper"),
@@ -56,8 +56,8 @@ def gn_distribution(sim: dict, paper: dict, path: Path) -> Path:
         ax.set_xticks(x, ["GN=0", "GN=1", "GN=2"])
         ax.set_ylim(0, 1)
         ax.set_title(label)
-    axes[0][0].set_ylabel("share of tries")
-    axes[0][0].legend(fontsize=8)
+    axes[0].set_ylabel("share of tries")
+    axes[0].legend(fontsize=8)
     return _save(plt, fig, path)
 
 
@@ -65,16 +65,27 @@ def success_per_experiment(sim: dict, paper: dict, path: Path) -> Path:
     """``sim`` and ``paper``: table label -> list of (successes, tries) per experiment."""
     plt = _pyplot()
     labels = list(sim)
-    fig, axes = plt.subplots(1, len(labels), figsize=(2.8 * len(labels), 3.0), squeeze=False)
-    for ax, label in zip(axes[0], labels, strict=True):
+    fig, axes = _grid(plt, len(labels), 3.6, 3.0)
+    for ax, label in zip(axes, labels, strict=False):
         _rates(ax, paper.get(label, []), PAPER_COLOUR, "paper", -0.15)
         _rates(ax, sim[label], SIM_COLOUR, "towelsim", 0.15)
         ax.set_ylim(0, 1.05)
         ax.set_xlabel("experiment")
         ax.set_title(label)
-    axes[0][0].set_ylabel("success rate (GN = 1)")
-    axes[0][0].legend(fontsize=8)
+    axes[0].set_ylabel("success rate (GN = 1)")
+    axes[0].legend(fontsize=8)
     return _save(plt, fig, path)
+
+
+def _grid(plt, panels: int, width: float, height: float, columns: int = 3):
+    """Panels in rows of ``columns``; unused axes hidden; returns (figure, flat axes)."""
+    cols = min(columns, max(panels, 1))
+    rows = -(-max(panels, 1) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+    flat = list(axes.ravel())
+    for ax in flat[panels:]:
+        ax.axis("off")
+    return fig, flat
 
 
 def _rates(ax, rows, colour: str, name: str, offset: float) -> None:
@@ -85,6 +96,7 @@ def _rates(ax, rows, colour: str, name: str, offset: float) -> None:
     x = np.arange(1, len(rows) + 1) + offset
     y = np.array([c.estimate for c in cis])
     err = np.array([[c.estimate - c.low for c in cis], [c.high - c.estimate for c in cis]])
+    err = np.maximum(err, 0.0)
     ax.errorbar(x, y, yerr=err, fmt="o", color=colour, ms=4, capsize=2, label=name)
 
 

@@ -40,11 +40,15 @@ class Interval:
     def percent(self, digits: int = 1) -> str:
         """``"79.7% [77.0, 82.2]"``."""
         e, lo, hi = (100 * v for v in (self.estimate, self.low, self.high))
+        if math.isnan(lo):
+            return f"{e:.{digits}f}% [no interval]"
         return f"{e:.{digits}f}% [{lo:.{digits}f}, {hi:.{digits}f}]"
 
     def points(self, digits: int = 1) -> str:
         """A difference in percentage points: ``"+11.0 pt [-1.7, 23.7]"``."""
         e, lo, hi = (100 * v for v in (self.estimate, self.low, self.high))
+        if math.isnan(lo):
+            return f"{e:+.{digits}f} pt [no interval: fewer than two piles]"
         return f"{e:+.{digits}f} pt [{lo:+.{digits}f}, {hi:+.{digits}f}]"
 
     def excludes_zero(self) -> bool:
@@ -61,7 +65,8 @@ def wilson(successes: int, tries: int, z: float = Z95) -> Interval:
     z2 = z * z
     centre = (p + z2 / (2 * tries)) / (1 + z2 / tries)
     half = z * math.sqrt(p * (1 - p) / tries + z2 / (4 * tries * tries)) / (1 + z2 / tries)
-    return Interval(p, max(0.0, centre - half), min(1.0, centre + half))
+    # clamped so that low <= p <= high holds exactly (rounding at p = 0 or 1)
+    return Interval(p, min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half)))
 
 
 def paired_difference(a_successes, a_tries, b_successes, b_tries, level: float = 0.95) -> Interval:

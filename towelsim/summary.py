@@ -56,7 +56,7 @@ def _table_entry(results, arm: str, number: int, paper) -> dict:
 
 
 def _interval(ci: Interval) -> dict:
-    return {k: (round(v, 4) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
+    return {k: (round(v, 6) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
 
 
 def _overall(results, arms: dict[str, int], papers: dict) -> dict | None:

@@ -122,7 +122,7 @@ def comparison(cfg, results) -> dict:
 
 
 def _interval(ci) -> dict:
-    return {k: (round(v, 4) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
+    return {k: (round(v, 6) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
 
 
 def markdown(data: dict) -> str:
