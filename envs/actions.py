@@ -11,8 +11,9 @@ An action is ``(u, v, w)`` or ``(u, v, w, width)``, each in [-1, 1]:
 The 3-D grasp point is the observed (noisy) depth at that pixel deprojected with the
 camera intrinsics: what a real system would do with the same image. Where the pixel has no
 depth (a hole: stereo shadow, dropout, edge), the nearest valid pixel within
-``hole_radius`` is used instead; if there is none, the try is a ``no_grasp``. The gripper
-approaches along the camera's optical axis, as the paper's planners do.
+``hole_radius`` is used instead; if there is none, the try is a ``no_grasp``, and so is a
+point outside the ROI's footprint (``roi_only``: the basket interior, the table's reachable
+working area). The gripper approaches along the camera's optical axis, as the paper's planners do.
 """
 
 from __future__ import annotations
@@ -137,7 +138,7 @@ def grasp_from_action(
     z = float(depth[v, u])
     point_cam = np.array([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z])
     position = view.camera.to_world(point_cam[None])[0]
-    if cfg.roi_only and not view.roi.contains(position):
+    if cfg.roi_only and not in_footprint(view.roi, position):
         return f"outside the ROI: pixel {found} is world point {np.round(position, 3).tolist()}"
     w = float(action[2]) * 0.5 * math.pi
     rotation = view.camera.rotation
@@ -151,6 +152,15 @@ def grasp_from_action(
         w=w,
         width=_width(action, cfg),
     )
+
+
+def in_footprint(roi: Box, point: np.ndarray) -> bool:
+    """Is ``point`` above the ROI's x-y footprint and below its top? (Its floor is left out:
+    the ROI starts a few millimetres above the support, and a grasp on a towel lying flat
+    is a grasp like any other.)"""
+    x, y, z = (float(c) for c in point)
+    lo, hi = roi.lo, roi.hi
+    return lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and z <= hi[2]
 
 
 def check_action(action, size: int) -> np.ndarray:

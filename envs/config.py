@@ -37,8 +37,9 @@ class TowelPickConfig:
         action_width: add the finger opening as a fourth action component.
         width: finger opening (m) when the action does not set it (the paper's 30 mm).
         width_range: opening (m) that action values -1 and +1 map to.
-        roi_only: grasps whose 3-D point lies outside the scene's ROI (the basket interior,
-            the table's reachable working area) are not executed (``no_grasp``).
+        roi_only: grasps whose 3-D point lies outside the x-y footprint of the scene's ROI
+            (the basket interior, the table's reachable working area) or above it are not
+            executed (``no_grasp``).
         hole_radius: when the depth at the action's pixel is invalid, the nearest valid
             pixel within this many full-resolution pixels is used; none there: ``no_grasp``.
         double_grasp_penalty: reward of a try with GN >= 2 is ``-double_grasp_penalty``.

@@ -24,7 +24,7 @@ class PileSource:
     """Builds settled piles, through an on-disk cache when ``directory`` is given."""
 
     def __init__(self, directory: str | os.PathLike | None = None):
-        self.directory = None if directory is None else Path(directory)
+        self.directory = None if directory is None else Path(directory).expanduser()
         self.hits = 0
         self.misses = 0
 

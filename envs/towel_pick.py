@@ -58,8 +58,9 @@ class TowelPickEnv(gym.Env):
 
     The grasp point is the observed depth at (u, v), deprojected (``towelsim.envs.actions``).
     An invalid pixel (depth 0) is replaced by the nearest valid one within
-    ``hole_radius`` pixels; with none, or a point outside the scene's ROI (``roi_only``),
-    the try is not executed: ``failure = "no_grasp"``, reward 0, the pile unchanged.
+    ``hole_radius`` pixels; with none, or a point outside the x-y footprint of the scene's
+    ROI (``roi_only``), the try is not executed: ``failure = "no_grasp"``, reward 0, the
+    pile unchanged.
 
     ## Observation Space
 
@@ -106,7 +107,8 @@ class TowelPickEnv(gym.Env):
     position, approach, closing direction, w, width; ``None`` if not executed),
     ``detail``, ``towels_left``, ``tries``, ``sim_time_s``, ``pile_seed``, ``view``,
     ``towel_ids`` (``info_ids``) and ``timings`` (``info_timings``: wall seconds of the
-    capture and of every pick phase).
+    capture and of every pick phase). ``reset``'s ``info`` has the same keys but the
+    try's, plus ``pile``: the settle record of the pile (``TowelScene.settle_info``).
 
     ## Version History
 
@@ -203,7 +205,10 @@ class TowelPickEnv(gym.Env):
                 if attempt == PILE_ATTEMPTS - 1:
                     raise
         self._pile_seed = self.scene.cfg.seed
-        self._pile_info = dict(self.scene.settle_info, attempts=attempt + 1)
+        info = dict(self.scene.settle_info, attempts=attempt + 1)
+        if not self.cfg.info_timings:  # wall times differ between identical runs
+            info = {k: v for k, v in info.items() if "wall" not in k}
+        self._pile_info = info
         self._sensor = D435(self.scene.model, sensor_config(self.cfg))
         self._picker = Picker(self.scene, self.preset.pick_config())
         pose = self._sensor.pose(self.scene.data)

@@ -7,6 +7,7 @@ pick try then costs a few seconds on one core, a reset below one.
 
 from __future__ import annotations
 
+import json
 import math
 
 import gymnasium as gym
@@ -105,6 +106,16 @@ def test_same_seed_same_rollout_and_the_pile_cache_is_exact(tmp_path):
     assert last[2] == (last[4]["towels_left"] == 0)  # terminated iff the pile is empty
     assert last[2] or last[3]  # two tries with max_tries=2: the episode ended either way
     assert last[4]["grasp"] is not None and last[1] == {0: 0.0, 1: 1.0}.get(last[4]["gn"], -0.5)
+
+
+def test_truncates_after_max_tries_and_rewards(tmp_path):
+    env = make("towelsim/TowelPickTable-v0", max_tries=1, double_grasp_penalty=0.25)
+    env.reset(seed=0)
+    _, reward, terminated, truncated, info = env.step(CORNER)
+    assert (reward, terminated, truncated, info["gn"]) == (0.0, False, True, 0)
+    assert info["grasp"] is None and info["detail"].startswith("outside the ROI")
+    assert [env.unwrapped.reward(gn) for gn in (0, 1, 2, 3)] == [0.0, 1.0, -0.25, -0.25]
+    env.close()
 
 
 def on_a_towel(info: dict) -> np.ndarray:
@@ -211,3 +222,15 @@ def test_every_planner_is_a_policy(tmp_path):
     random_policy = RandomPolicy(env.action_space, seed=0)
     assert env.action_space.contains(random_policy(obs, info))
     env.close()
+
+
+def test_rl_compare_runs(tmp_path):
+    from towelsim.experiments import rl_compare
+
+    args = ["--episodes", "1", "--num-towels", "1", "--decimation", "4", "--max-tries", "1"]
+    args += ["--policies", "random", "--pile-cache", str(tmp_path), "--out", str(tmp_path)]
+    assert rl_compare.main(args) == 0
+    doc = json.loads((tmp_path / "results.json").read_text())
+    (summary,) = doc["summaries"]
+    assert summary["policy"] == "random" and summary["tries"] == 1
+    assert summary["success"]["low"] <= summary["success"]["rate"] <= summary["success"]["high"]
