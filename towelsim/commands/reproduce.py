@@ -28,15 +28,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-tries", type=int, default=None, help="try cap per pile, Tables 1-4 (3 per towel)"
     )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=default_workers())
+    parser.add_argument("--seed", type=int, default=0, help="every pile's seeds derive from it")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=default_workers(),
+        help="experiments run in parallel (default: the cores available)",
+    )
     parser.add_argument("--executor", choices=EXECUTORS, default="process")
-    parser.add_argument("--physics", choices=presets.names(), default=presets.DEFAULT_PRESET)
-    parser.add_argument("--out", type=Path, default=Path("out/reproduce"))
+    parser.add_argument(
+        "--physics",
+        choices=presets.names(),
+        default=presets.DEFAULT_PRESET,
+        help=f"physics preset (default {presets.DEFAULT_PRESET})",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("out/reproduce"), help="run directory (resumable)"
+    )
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="smoke run: 1 experiment per table, 2-towel piles, 3 tries (a few minutes)",
+        help="smoke run: 1 experiment per table, 2-towel piles, at most 4 tries (Tables 1-4) "
+        "and 3 tries (5-6); a few minutes",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
