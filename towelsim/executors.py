@@ -82,8 +82,12 @@ def _serial(specs, run_dir, on_try):
 
 
 def _pool(specs, run_dir, workers, on_try):
+    from multiprocessing.managers import SyncManager
+
     context = multiprocessing.get_context("spawn")
-    with context.Manager() as manager:
+    manager = SyncManager(ctx=context)
+    manager.start(initializer=watch_parent)  # the queue's server dies with us, too
+    try:
         tries = manager.Queue()
         pool = concurrent.futures.ProcessPoolExecutor(
             min(workers, len(specs)), context, initializer=watch_parent
@@ -97,6 +101,8 @@ def _pool(specs, run_dir, workers, on_try):
                 for future in done:
                     yield futures[future], _outcome(future)
             _drain(tries, on_try)
+    finally:
+        manager.shutdown()
 
 
 def watch_parent(interval: float = 0.5) -> None:
