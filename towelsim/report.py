@@ -104,7 +104,7 @@ def table_csv(rows: list[dict]) -> str:
 def table_markdown(number: int, results: list[ExperimentResult], paper, notes: list[str]) -> str:
     """The paper's table layout, towelsim's counts first and the paper's beside them."""
     spec = results[0].spec if results else None
-    lines = [f"# Table {number}: {_setting(spec, paper)}", ""]
+    lines = [f"# Table {number}: {setting_text(spec, paper)}", ""]
     if spec is not None:
         lines += [_protocol_line(spec), ""]
     header = (
@@ -117,11 +117,11 @@ def table_markdown(number: int, results: list[ExperimentResult], paper, notes: l
     lines += [""] + [f"* {n}" for n in notes]
     if results:
         failures = failure_counts([r for res in results for r in res.records])
-        lines.append(f"* failure classes: {_classes(failures)}")
+        lines.append(f"* failure classes: {classes_text(failures)}")
     return "\n".join(lines).rstrip() + "\n"
 
 
-def _setting(spec, paper) -> str:
+def setting_text(spec, paper) -> str:
     if spec is None:
         return "no experiment finished"
     towel = {"towel": "white towels", "square_towel": "white square towels"}.get(spec.towel)
@@ -163,7 +163,7 @@ def _markdown_row(row: dict) -> str:
     return "| " + " | ".join(f"**{c}**" if bold and c != "" else str(c) for c in cells) + " |"
 
 
-def _classes(failures: dict[str, int]) -> str:
+def classes_text(failures: dict[str, int]) -> str:
     return ", ".join(f"{k} {v}" for k, v in failures.items()) or "–"
 
 

@@ -43,7 +43,7 @@ def _table_entry(results, arm: str, number: int, paper) -> dict:
     counts = total(gn_counts(r.records) for r in mine)
     return {
         "table": number,
-        "setting": report._setting(mine[0].spec, paper) if mine else "",
+        "setting": report.setting_text(mine[0].spec, paper) if mine else "",
         "experiments": len(mine),
         "gn": counts.as_tuple(),
         "tries": counts.tries,
@@ -128,7 +128,7 @@ def summary_markdown(data: dict) -> str:
         )
     lines += [""] + _overall_lines(data) + _five_six_lines(data)
     lines += ["## Failure classes and speed", ""]
-    lines.append(f"* failure classes: {report._classes(data['failures'])}")
+    lines.append(f"* failure classes: {report.classes_text(data['failures'])}")
     lines += _timing_lines(data)
     if data["errors"]:
         lines += ["", "## Experiments that failed", ""]
