@@ -232,17 +232,27 @@ def main(argv: list[str] | None = None) -> int:
         records[name] = run_episodes(env, policy, seeds)
         summaries.append(summarize(name, records[name]))
         print(format_table(summaries[-1:]).splitlines()[-1], flush=True)
-    env.close()
     table = format_table(summaries)
     print(table)
     if args.out:
-        _write(args, summaries, records, table)
+        _write(args, summaries, records, table, preset=env.unwrapped.preset.name)
+    env.close()
     return 0
 
 
-def _write(args, summaries, records, table) -> None:
+def _write(args, summaries, records, table, preset: str) -> None:
+    import platform
+
+    import mujoco
+
     args.out.mkdir(parents=True, exist_ok=True)
     config = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
+    config.update(
+        physics_preset=preset,
+        mujoco=mujoco.__version__,
+        machine=platform.processor() or platform.machine(),
+        date_utc=time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+    )
     doc = {"config": config, "summaries": summaries, "tries": records}
     (args.out / "results.json").write_text(json.dumps(doc, indent=1) + "\n")
     (args.out / "results.md").write_text(table + "\n")
