@@ -78,7 +78,9 @@ def _runner(scene, preset, planner: str):
     return TrialRunner(scene, planner, picker=Picker(scene, preset.pick_config()))
 
 
-def _try(scene, preset, planner: str, seed: int, k: int):
+def paired_try(scene, preset, planner: str, seed: int, k: int):
+    """One try of ``planner`` on ``scene`` as it is, under ``preset``'s physics and pick
+    settings, with camera noise seeded by (seed, k) so that two presets see the same cloud."""
     import numpy as np
 
     scene.set_physics(preset.physics)
@@ -101,10 +103,10 @@ def _paired_chain(args, seed: int, fast, ref) -> list[dict]:
         if not scene.in_pile:
             break
         start, info = scene.snapshot(), dict(scene.settle_info)
-        a = _try(scene, fast, args.planner, seed, k)
+        a = paired_try(scene, fast, args.planner, seed, k)
         scene.restore(start)
         scene.settle_info = info
-        b = _try(scene, ref, args.planner, seed, k)  # the chain continues from here
+        b = paired_try(scene, ref, args.planner, seed, k)  # the chain continues from here
         rows.append(_row(seed, k, a, b))
     return rows
 
@@ -123,7 +125,7 @@ def _unpaired(args, seed: int, fast, ref) -> list[dict]:
         for k in range(args.tries):
             if not scene.in_pile:
                 break
-            records[preset.name].append(_try(scene, preset, args.planner, seed, k))
+            records[preset.name].append(paired_try(scene, preset, args.planner, seed, k))
     pairs = zip(records[fast.name], records[ref.name], strict=False)
     return [_row(seed, k, a, b) for k, (a, b) in enumerate(pairs)]
 
@@ -141,6 +143,8 @@ def _row(seed: int, k: int, a, b) -> dict:
         "wall_ref": b.wall_s,
     }
     print(" | ".join(str(v) for v in row.values()), flush=True)
+    row["phases_fast"], row["phases_ref"] = a.phase_wall_s, b.phase_wall_s
+    row["detail_fast"], row["detail_ref"] = a.detail, b.detail
     return row
 
 

@@ -1,8 +1,12 @@
-"""``towelsim bench pick``: wall time per phase of a pick try vs pile size.
+"""``towelsim bench pick``: wall time per phase of a pick try vs pile size, per physics preset.
 
-For each pile size: drop and settle a basket pile with the robot, then run ``--tries``
-convex-wrinkle tries and print the median wall time of each phase (pre-grasp, descend,
-close, lift, hold, carry, resettle) and of the whole try, on one core.
+For each pile size one pile is dropped and settled (under the first preset's mesh; with
+``--pile-dir`` a pile saved there is reused, and a new one is saved), then every preset named
+by ``--physics`` runs ``--tries`` tries of the planner *from that same pile state* (the
+chain of tries of each preset starts from the settled pile; presets with another mesh build
+their own pile with the same seed). It prints the median wall time of each phase and of the
+whole try, per preset, and the ratio of each preset's median try to the first preset's —
+all in the same run, on one core.
 """
 
 from __future__ import annotations
@@ -10,45 +14,112 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 PHASES = ("pre_grasp", "descend", "close", "lift", "hold", "carry", "resettle")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
+
     parser.add_argument("--towels", type=int, nargs="+", default=[1, 5, 20])
     parser.add_argument("--tries", type=int, default=3)
     parser.add_argument("--scene", default="basket")
     parser.add_argument("--towel", default="towel")
     parser.add_argument("--planner", default="convex_wrinkle")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--physics",
+        nargs="+",
+        choices=presets.names(),
+        default=[presets.DEFAULT_PRESET],
+        help="presets to time (the first is the baseline of the ratios)",
+    )
+    parser.add_argument("--mesh-spacing", type=float, default=None, help="override (m)")
+    parser.add_argument("--pile-dir", type=Path, default=None, help="reuse/save settled piles")
 
 
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from towelsim.experiments.bench_physics import pin_one_core
 
-    from towelsim.scene import SceneConfig, make_pile
-    from towelsim.trial import TrialRunner
+    from towelsim import presets
 
     pin_one_core()
-    print(f"# towelsim bench pick: {args.scene}, {args.towel}, {args.planner}, seed {args.seed}")
-    print(" | ".join(("towels", "tries", *PHASES, "try total", "GN:failure")) + "  (median wall s)")
+    chosen = [presets.get_preset(name) for name in args.physics]
+    if args.mesh_spacing is not None:
+        chosen = [dataclasses.replace(p, mesh_spacing=args.mesh_spacing) for p in chosen]
+    print(
+        f"# towelsim bench pick: {args.scene}, {args.towel}, {args.planner}, seed {args.seed}, "
+        f"mesh {chosen[0].mesh_spacing * 1e3:.0f} mm, presets {', '.join(args.physics)}"
+    )
+    header = ("towels", "preset", "tries", *PHASES, "try total", "ratio", "GN:failure")
+    print(" | ".join(header) + "  (median wall s)")
     for n in args.towels:
-        t0 = time.perf_counter()
-        cfg = SceneConfig(
-            scene=args.scene, towel=args.towel, num_towels=n, seed=args.seed, robot=True
-        )
-        runner = TrialRunner(make_pile(cfg), args.planner)
-        pile_s = time.perf_counter() - t0
-        records = [runner.one_try(k) for k in range(args.tries) if runner.scene.in_pile]
-        cells = [_median([r.phase_wall_s.get(p) for r in records]) for p in PHASES]
-        total = _median([r.wall_s for r in records])
-        gns = ",".join(f"{r.gn}:{r.failure}" for r in records)
-        print(
-            " | ".join([str(n), str(len(records)), *cells, total, gns])
-            + f"  (pile built in {pile_s:.0f} s)",
-            flush=True,
-        )
+        baseline = None
+        piles: dict[float, tuple] = {}
+        for preset in chosen:
+            if preset.mesh_spacing not in piles:
+                piles[preset.mesh_spacing] = _pile(args, n, preset)
+            scene, start, info, pile_s = piles[preset.mesh_spacing]
+            scene.restore(start)
+            scene.settle_info = dict(info)
+            records = _tries(args, scene, preset)
+            total = statistics.median(r.wall_s for r in records) if records else None
+            baseline = total if baseline is None else baseline
+            ratio = f"{baseline / total:.1f}x" if total and baseline else "-"
+            cells = [_median([r.phase_wall_s.get(p) for r in records]) for p in PHASES]
+            gns = ",".join(f"{r.gn}:{r.failure}" for r in records)
+            total_s = f"{total:.2f}" if total is not None else "-"
+            print(
+                " | ".join([str(n), preset.name, str(len(records)), *cells, total_s, ratio, gns])
+                + f"  (pile: {pile_s:.0f} s)",
+                flush=True,
+            )
     return 0
+
+
+def _pile(args, n: int, preset):
+    """A settled pile (reused from ``--pile-dir`` when there), its state and build time."""
+    from towelsim.presets import REFERENCE
+    from towelsim.scene import TowelScene, make_pile
+
+    # piles are built under the reference solver (the mesh is the preset's), so every
+    # preset starts from the same state
+    base = REFERENCE.scene_config(
+        scene=args.scene,
+        towel=args.towel,
+        num_towels=n,
+        seed=args.seed,
+        robot=True,
+        mesh_spacing=preset.mesh_spacing,
+    )
+    path = None
+    if args.pile_dir is not None:
+        name = f"{args.scene}_{args.towel}_{n}_s{args.seed}_{preset.mesh_spacing * 1e3:.0f}mm.npz"
+        path = args.pile_dir / name
+    t0 = time.perf_counter()
+    if path is not None and path.exists():
+        scene = TowelScene(base)
+        scene.load(path)
+    else:
+        scene = make_pile(base)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            scene.save(path)
+    return scene, scene.snapshot(), dict(scene.settle_info), time.perf_counter() - t0
+
+
+def _tries(args, scene, preset) -> list:
+    from towelsim.experiments.bench_agreement import paired_try
+
+    records = []
+    for k in range(args.tries):
+        if not scene.in_pile:
+            break
+        records.append(paired_try(scene, preset, args.planner, args.seed, k))
+    return records
 
 
 def _median(values) -> str:

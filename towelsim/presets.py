@@ -47,11 +47,12 @@ REFERENCE = Preset(
 
 FAST = Preset(
     name="fast",
-    physics=PhysicsConfig(iterations=20, tolerance=1e-4, sleep_tolerance=0.1),
-    pick=PickConfig(approach_clearance=0.02, empty_lift_window=0.1),
+    physics=PhysicsConfig(tolerance=1e-4, sleep_tolerance=0.1),
+    pick=PickConfig(approach_clearance=0.02, empty_lift_window=0.1, freeze_depth=0.08),
     description=(
-        "reference mesh and timestep; CG stopped at 20 iterations or 1e-4; a settled pile "
-        "sleeps until touched; kinematic approach through free air; an empty lift ends early"
+        "reference mesh, timestep and cones; CG to 1e-4 instead of 1e-6; a settled pile "
+        "sleeps until touched; kinematic approach through free air; an empty lift ends "
+        "early; towels more than 8 cm below the grasp are frozen during the try"
     ),
 )
 

@@ -411,9 +411,11 @@ class TowelScene:
         container, whose contacts (most of a pile's) are skipped. Towels above still rest on
         it and rub on it. :meth:`unfreeze` gives it back its dynamics, where it left off.
         """
+        if self.frozen:
+            self.unfreeze()
         m, d = self.model, self.data
         contype, conaffinity = self._unfrozen
-        for i in self.in_pile:
+        for i in range(len(self.towels)):  # parked towels too: one may be dropped next
             f = self.towels[i].flex_id
             bits = _FROZEN_BITS if i in towels else _ACTIVE_BITS
             m.flex_contype[f] = contype[f] & ~3 | bits[0]
