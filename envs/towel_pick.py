@@ -99,8 +99,10 @@ class TowelPickEnv(gym.Env):
     ``observe_cloud``, ``observe_roi_mask``, ``action_width``, ``width``, ``width_range``,
     ``roi_only``, ``hole_radius``, ``double_grasp_penalty``, ``max_tries``,
     ``pile_cache``, ``info_ids``, ``info_timings``, ``render_size``), or ``config=`` a whole
-    ``TowelPickConfig``. ``render_mode``: ``"rgb_array"`` (side view of the scene, uint8
-    (h, w, 3)) or ``"depth_array"`` (exact D435 depth at the sensor resolution, float32 m).
+    ``TowelPickConfig`` (the id's defaults, ``scene``, ``towel`` and ``num_towels``, and
+    any keyword arguments are applied on top of it). ``render_mode``: ``"rgb_array"``
+    (side view of the scene, uint8 (h, w, 3)) or ``"depth_array"`` (exact D435 depth at
+    the sensor resolution, float32 m).
 
     ``info`` of every step: ``gn``, ``lifted`` (towel ids), ``failure`` (a
     ``towelsim.outcome.Failure`` value), ``grasp`` (the executed grasp: pixel, world
