@@ -46,7 +46,7 @@ class TowelPickConfig:
         max_tries: the episode is truncated after this many tries; ``None`` = 2 per towel.
         pile_cache: directory of pre-settled piles (``.npz``, keyed by the whole scene
             config and MuJoCo version), reused instead of dropping and settling again;
-            ``None`` = no cache.
+            ``True`` = ``~/.cache/towelsim/piles`` (``$XDG_CACHE_HOME``); ``None`` = none.
         info_ids: put the ground-truth towel id of every observed pixel in ``info``.
         info_timings: put wall-clock timings in ``info`` (they differ between identical
             runs; turn off where infos are compared, e.g. ``check_env``).
@@ -69,7 +69,7 @@ class TowelPickConfig:
     hole_radius: int = 8
     double_grasp_penalty: float = 0.5
     max_tries: int | None = None
-    pile_cache: str | Path | None = None
+    pile_cache: str | Path | bool | None = None
     info_ids: bool = True
     info_timings: bool = True
     render_size: tuple[int, int] = (480, 360)

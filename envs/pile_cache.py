@@ -20,11 +20,19 @@ import mujoco
 from towelsim.scene import SceneConfig, TowelScene, make_pile
 
 
+def default_directory() -> Path:
+    """``$XDG_CACHE_HOME/towelsim/piles`` (``~/.cache/towelsim/piles`` without it)."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "towelsim" / "piles"
+
+
 class PileSource:
     """Builds settled piles, through an on-disk cache when ``directory`` is given."""
 
-    def __init__(self, directory: str | os.PathLike | None = None):
-        self.directory = None if directory is None else Path(directory).expanduser()
+    def __init__(self, directory: str | os.PathLike | bool | None = None):
+        if directory is True:
+            directory = default_directory()
+        self.directory = None if directory in (None, False) else Path(directory).expanduser()
         self.hits = 0
         self.misses = 0
 

@@ -24,8 +24,9 @@ VARIANTS: dict[str, dict] = {
     "TowelPickTable-v0": {"scene": "table", "towel": "square_towel", "num_towels": 5},
 }
 
-#: cheap settings for learning and tests: two square towels, decimated depth
-CHEAP_KWARGS: dict = {"towel": "square_towel", "num_towels": 2, "decimation": 4}
+#: cheap settings for learning: two square towels, 212 x 120 depth, the default pile cache
+#: (``gymnasium.make(id, **CHEAP_KWARGS)``)
+CHEAP_KWARGS: dict = {"towel": "square_towel", "num_towels": 2, "decimation": 4, "pile_cache": True}
 
 ENV_IDS: tuple[str, ...] = tuple(f"{NAMESPACE}/{name}" for name in VARIANTS)
 

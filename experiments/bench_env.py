@@ -54,7 +54,7 @@ def on_a_towel(info: dict) -> np.ndarray:
 
 
 def measure(env_id: str, kwargs: dict, steps: int, seed: int, cache_dir: str) -> dict:
-    if kwargs.get("pile_cache") is True:
+    if kwargs.get("pile_cache") is True:  # a fresh directory, not the user's cache
         kwargs = dict(kwargs, pile_cache=cache_dir)
     env = gym.make(env_id, **kwargs)
     t0 = time.perf_counter()

@@ -234,3 +234,16 @@ def test_rl_compare_runs(tmp_path):
     (summary,) = doc["summaries"]
     assert summary["policy"] == "random" and summary["tries"] == 1
     assert summary["success"]["low"] <= summary["success"]["rate"] <= summary["success"]["high"]
+
+
+def test_pile_cache_true_is_the_user_cache(monkeypatch, tmp_path):
+    from towelsim.envs import PileSource
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert PileSource(True).directory == tmp_path / "towelsim" / "piles"
+    assert PileSource(None).directory is None and PileSource(False).directory is None
+
+
+def test_planner_policy_needs_the_view():
+    with pytest.raises(ConfigError, match="view"):
+        PlannerPolicy("highest_point")({"depth": np.zeros((120, 212), np.float32)}, {})
