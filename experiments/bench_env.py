@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import towelsim
+from towelsim.presets import get_preset
 
 #: (label, id, keyword arguments); the cache directory is filled in per run
 VARIANTS = (
@@ -87,8 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--only", nargs="*", type=int, help="indices of VARIANTS to run")
+    p.add_argument("--preset", default=None, help="physics preset (default: towelsim's)")
     args = p.parse_args(argv)
     gym.register_envs(towelsim)
+    print(f"# physics preset: {get_preset(args.preset).name}")
     print(
         "| variant | first reset (s) | reset again (s) | steps/s on a towel (s/step) "
         "| steps/s random (s/step) | GN on a towel |"
@@ -98,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         for k, (label, env_id, kwargs) in enumerate(VARIANTS):
             if args.only and k not in args.only:
                 continue
-            m = measure(env_id, kwargs, args.steps, args.seed, cache)
+            m = measure(env_id, dict(kwargs, preset=args.preset), args.steps, args.seed, cache)
             print(
                 f"| {label} | {m['first_reset']:.1f} | {m['reset']:.2f} | {_rate(m['towel'])} "
                 f"| {_rate(m['random'])} | {','.join(map(str, m['gn']))} |",
