@@ -126,7 +126,7 @@ def test_deep_towels_are_frozen_for_the_try_and_thawed_after():
     scene = table_scene(2)
     lay_folded(scene, [0, 1])
     contype = scene.model.flex_contype.copy()
-    cfg = PickConfig(resettle=False, freeze_depth=0.0)  # everything below the grasp point
+    cfg = PickConfig(resettle=False, freeze_depth=0.0)  # both towels lie below the grasp point
     frozen_during = []
     picker = Picker(scene, cfg)
     picker.observer = lambda phase: frozen_during.append(list(scene.frozen))

@@ -64,6 +64,9 @@ class PickConfig:
             on the towels above but do not move, and their contacts with each other and the
             container are skipped); they thaw before the pile re-settles. ``None`` simulates
             every towel (the reference).
+        freeze_min_share: ... but only if at least this share of the pile's towels would be
+            frozen: a frozen towel's neighbours keep CG from converging (it then runs all its
+            iterations), so freezing a few towels costs more than it saves (BENCHMARKS.md).
     """
 
     pre_grasp_height: float = 0.10
@@ -79,6 +82,7 @@ class PickConfig:
     footprint_radius: float = 0.10
     empty_lift_window: float | None = None
     freeze_depth: float | None = None
+    freeze_min_share: float = 0.5
 
 
 @dataclasses.dataclass
@@ -163,8 +167,10 @@ class Picker:
         )
 
     def _freeze_below(self, z: float) -> None:
-        deep = [i for i in self.scene.in_pile if self.scene.vertices(i)[:, 2].max() < z]
-        self.scene.freeze(deep)
+        pile = self.scene.in_pile
+        deep = [i for i in pile if self.scene.vertices(i)[:, 2].max() < z]
+        if deep and len(deep) >= self.cfg.freeze_min_share * len(pile):
+            self.scene.freeze(deep)
 
     # -- planning ----------------------------------------------------------------------------
     def _tcp_target(self, position, approach) -> np.ndarray:
