@@ -157,7 +157,7 @@ def test_frozen_towel_holds_still_and_carries_the_towel_above():
     assert scene.model.body_gravcomp[scene.towels[below].body].max() == 0.0
 
 
-def test_settled_pile_sleeps_only_with_a_sleep_tolerance():
+def test_settled_pile_sleeps_only_with_a_sleep_tolerance(tmp_path):
     physics = dataclasses.replace(SceneConfig().physics, sleep_tolerance=0.1)
     cfg = SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=0, physics=physics)
     scene = make_pile(cfg)
@@ -166,6 +166,11 @@ def test_settled_pile_sleeps_only_with_a_sleep_tolerance():
     scene.set_sleep(False)
     scene.step(1)
     assert (scene.data.tree_asleep >= 0).sum() == 0
+    scene.set_sleep(True)
+    scene.save(tmp_path / "pile.npz")
+    again = TowelScene(cfg)
+    again.load(tmp_path / "pile.npz")
+    assert again.sleep_enabled  # whether the pile may sleep is saved with it
     plain = make_pile(dataclasses.replace(cfg, physics=SceneConfig().physics))
     plain.step(30)
     assert (plain.data.tree_asleep >= 0).sum() == 0

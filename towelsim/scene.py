@@ -309,6 +309,7 @@ class TowelScene:
             signature=np.asarray(self.signature()),
             settle_info=json.dumps(self.settle_info),
             rng=json.dumps(self.rng.bit_generator.state),
+            sleep=np.asarray(self.sleep_enabled),
         )
 
     def load(self, path) -> None:
@@ -324,6 +325,9 @@ class TowelScene:
             self.restore((f["state"], f["gravcomp"], [int(i) for i in f["in_pile"]]))
             self.settle_info = json.loads(str(f["settle_info"]))
             self.rng.bit_generator.state = json.loads(str(f["rng"]))
+            # trees are saved awake (a pile is saved after settling, when none sleeps yet);
+            # whether the pile may fall asleep is part of the state
+            self.set_sleep(bool(f["sleep"]) if "sleep" in f.files else False)
 
     def signature(self) -> str:
         """What a saved state must match: the whole config, the model size, MuJoCo's version."""
@@ -464,6 +468,10 @@ class TowelScene:
             self.model.opt.enableflags |= bit
         else:
             self.model.opt.enableflags &= ~bit
+
+    @property
+    def sleep_enabled(self) -> bool:
+        return bool(self.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP))
 
     def _active_vertices(self) -> np.ndarray:
         if not self.in_pile:
