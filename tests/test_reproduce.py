@@ -17,6 +17,7 @@ import time
 
 import pytest
 
+from towelsim import presets
 from towelsim.cli import main
 
 ARGS = ["reproduce", "--table", "6", "--towels", "1", "--seed", "3", "--quiet"]
@@ -71,7 +72,7 @@ def test_outputs_are_written_in_the_papers_format(serial):
     assert "**75.0% [65.7, 82.5]**" in md  # the paper's total with its Wilson interval
     summary = json.loads((serial / "summary.json").read_text())
     assert summary["run"]["git_revision"] and summary["run"]["machine"]
-    assert summary["run"]["config"]["physics"] == "reference"
+    assert summary["run"]["config"]["physics"] == presets.DEFAULT_PRESET
     assert "towelsim reproduce --table 6" in summary["run"]["command"]
 
 

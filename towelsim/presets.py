@@ -2,8 +2,9 @@
 
 * ``reference`` — the accurate settings every other preset is measured against
   (``BENCHMARKS.md``, physics throughput section): what the physics is, honestly.
-* further presets trade accuracy for speed; each is only offered once its GN agreement
-  with ``reference`` on a fixed set of seeded tries has been measured and recorded.
+* ``fast`` skips work that cannot change the outcome or changed none in paired tests; it
+  is offered (and the default) because its GN agreement with ``reference`` on a fixed set
+  of seeded tries was measured and recorded (``towelsim bench agreement``).
 
 A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
 and :meth:`Preset.pick_config`, so every command (``pick``, ``reproduce``, the Gymnasium
@@ -58,8 +59,9 @@ FAST = Preset(
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST)}
 
-#: the preset commands use unless told otherwise
-DEFAULT_PRESET = "reference"
+#: the preset commands use unless told otherwise: ``fast``, whose GN agreement with the
+#: reference was measured (BENCHMARKS.md, physics throughput)
+DEFAULT_PRESET = "fast"
 
 
 def get_preset(name: str | Preset | None = None) -> Preset:
