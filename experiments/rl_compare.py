@@ -142,14 +142,24 @@ class AgentObservation(gym.ObservationWrapper):
         return self._decimate(observation["depth"], self.factor)
 
 
-def train_agent(env: gym.Env, steps: int, seed: int):
-    """A PPO agent (Stable-Baselines3, MLP policy) trained for ``steps`` pick tries."""
+def import_sb3():
+    """Import Stable-Baselines3 (and torch), or exit with how to install it.
+
+    Import it before building environments: importing torch's triton into a process
+    that already holds MuJoCo's renderers and worker threads has crashed (segfault in
+    ``triton/knobs.py``, seen under pytest)."""
     try:
+        import stable_baselines3
         import torch
-        from stable_baselines3 import PPO
     except ImportError as err:
         raise SystemExit("--train-steps needs the [rl] extra: pip install 'towelsim[rl]'") from err
     torch.set_num_threads(1)
+    return stable_baselines3
+
+
+def train_agent(env: gym.Env, steps: int, seed: int):
+    """A PPO agent (Stable-Baselines3, MLP policy) trained for ``steps`` pick tries."""
+    PPO = import_sb3().PPO
     n_steps = max(8, min(64, steps))
     model = PPO(
         "MlpPolicy",
@@ -166,15 +176,19 @@ def train_agent(env: gym.Env, steps: int, seed: int):
 
 
 class _TrainSeeds(gym.Wrapper):
-    """Seeds the first reset from ``seed`` (SB3 resets without one), so training piles
-    are reproducible and never the evaluation piles."""
+    """Shifts every reset seed by ``offset`` and seeds the first reset (SB3 may reset
+    without one), so training piles are reproducible and never the evaluation piles."""
 
-    def __init__(self, env: gym.Env, seed: int):
+    def __init__(self, env: gym.Env, offset: int):
         super().__init__(env)
-        self._first_seed: int | None = seed
+        self.offset = offset
+        self._seeded = False
 
     def reset(self, *, seed=None, options=None):
-        seed, self._first_seed = (self._first_seed if seed is None else seed), None
+        if seed is None and not self._seeded:
+            seed = 0
+        self._seeded = True
+        seed = None if seed is None else seed + self.offset
         return self.env.reset(seed=seed, options=options)
 
 
@@ -218,6 +232,8 @@ def env_kwargs(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.train_steps:
+        import_sb3()
     gym.register_envs(towelsim)
     env = gym.make(args.env, **env_kwargs(args))
     seeds = [args.seed + e for e in range(args.episodes)]

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -247,3 +249,17 @@ def test_pile_cache_true_is_the_user_cache(monkeypatch, tmp_path):
 def test_planner_policy_needs_the_view():
     with pytest.raises(ConfigError, match="view"):
         PlannerPolicy("highest_point")({"depth": np.zeros((120, 212), np.float32)}, {})
+
+
+def test_rl_compare_trains_an_agent_with_the_rl_extra(tmp_path):
+    """In a fresh process: torch must be imported before MuJoCo renders (see import_sb3)."""
+    pytest.importorskip("stable_baselines3")
+    args = ["--episodes", "1", "--num-towels", "1", "--decimation", "4", "--max-tries", "1"]
+    args += ["--policies", "random", "--train-steps", "8", "--pile-cache", str(tmp_path)]
+    command = [sys.executable, "-m", "towelsim.experiments.rl_compare", *args]
+    result = subprocess.run(
+        [*command, "--out", str(tmp_path)], capture_output=True, text=True, timeout=600
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    summaries = json.loads((tmp_path / "results.json").read_text())["summaries"]
+    assert [s["policy"] for s in summaries] == ["random", "ppo (8 tries)"]
