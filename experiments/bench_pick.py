@@ -5,8 +5,9 @@ For each pile size one pile is dropped and settled (under the first preset's mes
 by ``--physics`` runs ``--tries`` tries of the planner *from that same pile state* (the
 chain of tries of each preset starts from the settled pile; presets with another mesh build
 their own pile with the same seed). It prints the median wall time of each phase and of the
-whole try, per preset, and the ratio of each preset's median try to the first preset's —
-all in the same run, on one core.
+whole try, per preset, and each preset's median try as a multiple of the first preset's
+("vs first") — all in the same run, on one core. Piles are built under the reference
+solver, so every preset starts from the same state.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         f"# towelsim bench pick: {args.scene}, {args.towel}, {args.planner}, seed {args.seed}, "
         f"mesh {chosen[0].mesh_spacing * 1e3:.0f} mm, presets {', '.join(args.physics)}"
     )
-    header = ("towels", "preset", "tries", *PHASES, "try total", "ratio", "GN:failure")
+    header = ("towels", "preset", "tries", *PHASES, "try total", "vs first", "GN:failure")
     print(" | ".join(header) + "  (median wall s)")
     for n in args.towels:
         baseline = None
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             records = _tries(args, scene, preset)
             total = statistics.median(r.wall_s for r in records) if records else None
             baseline = total if baseline is None else baseline
-            ratio = f"{baseline / total:.1f}x" if total and baseline else "-"
+            ratio = f"{total / baseline:.2f}x" if total and baseline else "-"
             cells = [_median([r.phase_wall_s.get(p) for r in records]) for p in PHASES]
             gns = ",".join(f"{r.gn}:{r.failure}" for r in records)
             total_s = f"{total:.2f}" if total is not None else "-"
