@@ -3,7 +3,9 @@
 For each pile size it builds the scene, drops the towels one by one, settles the pile, and
 then steps the settled pile a little longer. It prints the simulated and wall time of each
 phase and the steps per second. Runs on one core (the process is pinned to CPU 0 where
-the OS allows it); a later issue compares faster physics settings against these.
+the OS allows it). It uses the reference physics; of the ``fast`` preset's levers only the
+CG tolerance acts while dropping and settling (see ``towelsim bench pick``, ``bench
+agreement`` and ``experiments/profile_levers.py`` for the others).
 """
 
 from __future__ import annotations

@@ -51,9 +51,10 @@ class PickConfig:
         approach_clearance: if set, the descent is *kinematic* (the arm teleported from
             waypoint to waypoint, no simulated time) for as long as every cloth vertex near
             the approach axis (within ``footprint_radius``) is more than this far ahead of
-            the TCP; only the rest of the descent is simulated. Exact as long as the
-            clearance exceeds what the fingers reach in one waypoint: nothing touches.
-            ``None`` simulates the whole descent (the reference).
+            the TCP; only the rest of the descent is simulated. Nothing touches cloth in
+            the skipped stretch; what is lost is the settled pile's simulated time
+            meanwhile (its contact chatter). ``None`` simulates the whole descent (the
+            reference).
         footprint_radius: radius (m) around the approach axis that the gripper sweeps
             (the 130 mm palm and the fingers fit inside 0.10 m).
         empty_lift_window: if set, the lift ends, with GN = 0, once no robot geom has

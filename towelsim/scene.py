@@ -4,9 +4,9 @@ A scene is a static environment (``assets/<scene>/scene.xml``), a D435 camera an
 ``num_towels`` flex towels. Every towel is in the model from the start; towels not (yet) in
 the pile are *parked*: flat, at rest, far above the scene, with gravity compensated
 (``body_gravcomp = 1``), so they cost no contacts and no elastic forces. Dropping a towel
-moves its vertices to a crumpled pose above the pile and switches its gravity on; removing
-a lifted towel (a later issue) parks it again. The model therefore never recompiles during
-an experiment.
+moves its vertices to a crumpled pose above the pile and switches its gravity on; a lifted
+towel is parked again (``towelsim.grasp``, carry). The model therefore never recompiles
+during an experiment.
 
 Randomness: one ``numpy.random.Generator`` seeded from ``SceneConfig.seed`` decides every
 drop (crumple, yaw, position), so the same seed gives the same pile, bit for bit on the
@@ -40,7 +40,8 @@ PARK_SPACING = 0.05
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsConfig:
-    """MuJoCo solver settings (the *reference* settings; a later issue adds fast ones).
+    """MuJoCo solver settings; the defaults are the *reference* (``towelsim.presets`` names
+    these and the faster ones).
 
     Flex elasticity requires the ``discrete`` integrator; CG is the solver the issue
     tracker measured and is cheaper than Newton for piles of cloth here. Elliptic friction
