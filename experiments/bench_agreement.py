@@ -87,7 +87,10 @@ def paired_try(scene, preset, planner: str, seed: int, k: int):
     scene.set_sleep(bool(scene.settle_info.get("settled", True)))
     runner = _runner(scene, preset, planner)
     runner.rng = np.random.default_rng([seed, k, 7])  # the same camera noise for both
-    return runner.one_try(k)
+    try:
+        return runner.one_try(k)
+    finally:
+        runner.camera.close()
 
 
 def _paired_chain(args, seed: int, fast, ref) -> list[dict]:

@@ -30,9 +30,14 @@ def run(args: argparse.Namespace) -> int:
 
     from towelsim.cli import main
 
-    if (args.out / "run.json").exists():  # an earlier smoke run: time a fresh one
+    run_json = args.out / "run.json"
+    if run_json.exists():  # an earlier smoke run: time a fresh one; never another run
         import shutil
 
+        from towelsim.errors import ConfigError
+
+        if "--quick" not in json.loads(run_json.read_text()).get("command", ""):
+            raise ConfigError(f"{args.out} holds a run that is not a smoke run; choose --out")
         print(f"# replacing the earlier smoke run in {args.out}")
         shutil.rmtree(args.out)
     argv = ["reproduce", "--table", "all", "--quick", "--out", str(args.out)]

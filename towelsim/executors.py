@@ -95,12 +95,17 @@ def _pool(specs, run_dir, workers, on_try):
         with pool:
             futures = {pool.submit(run_experiment, s, run_dir, tries): s for s in specs}
             pending = set(futures)
-            while pending:
-                done, pending = concurrent.futures.wait(pending, timeout=0.5)
+            try:
+                while pending:
+                    done, pending = concurrent.futures.wait(pending, timeout=0.5)
+                    _drain(tries, on_try)
+                    for future in done:
+                        yield futures[future], _outcome(future)
                 _drain(tries, on_try)
-                for future in done:
-                    yield futures[future], _outcome(future)
-            _drain(tries, on_try)
+            except BaseException:  # Ctrl-C, an error in on_try, the generator closed
+                # leaving ``with pool`` would wait for every queued experiment: cancel them
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
     finally:
         manager.shutdown()
 

@@ -65,7 +65,11 @@ def run_experiment(spec: ExperimentSpec, run_dir: Path, report=None) -> Experime
     with checkpoint.exclusive(exp_dir):  # waits for a dying run still on this experiment
         if done.exists():
             return ExperimentResult.from_dict(checkpoint.read_json(done))
-        result = _Job(spec, run_dir, exp_dir, report).run()
+        job = _Job(spec, run_dir, exp_dir, report)
+        try:
+            result = job.run()
+        finally:
+            job.runner.camera.close()  # its GL context, at once rather than at the next GC
         checkpoint.write_json(done, result.to_dict())
         for state in exp_dir.glob("state_*.npz"):
             state.unlink()

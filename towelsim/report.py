@@ -53,8 +53,9 @@ def table_rows(results: list[ExperimentResult], paper) -> list[dict]:
     """One row per experiment (and a ``total`` row); paper columns where the paper has one."""
     rows = []
     papers = list(paper.experiments) if paper is not None else []
-    for k, result in enumerate(results):
-        rows.append(_row(result.spec.experiment, gn_counts(result.records), result, _at(papers, k)))
+    for result in results:  # the paper's row by experiment number (some may have failed)
+        paper_row = _at(papers, result.spec.experiment - 1)
+        rows.append(_row(result.spec.experiment, gn_counts(result.records), result, paper_row))
     sim_total = total(gn_counts(r.records) for r in results)
     paper_total = paper.total if paper is not None else None
     rows.append(

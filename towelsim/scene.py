@@ -30,6 +30,9 @@ from towelsim.layouts import Layout, get_layout
 from towelsim.stability import StabilityMonitor
 from towelsim.towels import TowelKind, get_towel_kind
 
+#: Version of the files written by TowelScene.save (2: with the sleep flag).
+STATE_FORMAT = 2
+
 #: Collision bits while some towels are frozen: frozen towels touch active towels only.
 _ACTIVE_BITS, _FROZEN_BITS = (1, 3), (2, 0)
 
@@ -284,11 +287,12 @@ class TowelScene:
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         state = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, state, spec)
-        return state, self.model.body_gravcomp.copy(), list(self.in_pile)
+        return state, self.model.body_gravcomp.copy(), list(self.in_pile), self.sleep_enabled
 
     def restore(self, snapshot: tuple) -> None:
         """Go back to a :meth:`snapshot` (e.g. after the simulation went unstable)."""
-        state, gravcomp, in_pile = snapshot
+        state, gravcomp, in_pile, sleep = snapshot
+        self.set_sleep(sleep)
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         self.model.body_gravcomp[:] = gravcomp
         self.in_pile = list(in_pile)
@@ -301,7 +305,7 @@ class TowelScene:
         so a settled pile can be reused without dropping and settling it again."""
         import json
 
-        state, gravcomp, in_pile = self.snapshot()
+        state, gravcomp, in_pile, sleep = self.snapshot()
         np.savez_compressed(
             path,
             state=state,
@@ -310,7 +314,7 @@ class TowelScene:
             signature=np.asarray(self.signature()),
             settle_info=json.dumps(self.settle_info),
             rng=json.dumps(self.rng.bit_generator.state),
-            sleep=np.asarray(self.sleep_enabled),
+            sleep=np.asarray(sleep),
         )
 
     def load(self, path) -> None:
@@ -323,18 +327,18 @@ class TowelScene:
                 raise ConfigError(
                     f"{path}: saved for another scene ({signature}), not {self.signature()}"
                 )
-            self.restore((f["state"], f["gravcomp"], [int(i) for i in f["in_pile"]]))
-            self.settle_info = json.loads(str(f["settle_info"]))
-            self.rng.bit_generator.state = json.loads(str(f["rng"]))
             # trees are saved awake (a pile is saved after settling, when none sleeps yet);
             # whether the pile may fall asleep is part of the state
-            self.set_sleep(bool(f["sleep"]) if "sleep" in f.files else False)
+            in_pile = [int(i) for i in f["in_pile"]]
+            self.restore((f["state"], f["gravcomp"], in_pile, bool(f["sleep"])))
+            self.settle_info = json.loads(str(f["settle_info"]))
+            self.rng.bit_generator.state = json.loads(str(f["rng"]))
 
     def signature(self) -> str:
         """What a saved state must match: the whole config, the model size, MuJoCo's version."""
         m = self.model
         size = f"nq={m.nq}|nv={m.nv}|nflexvert={m.nflexvert}"
-        return f"{self.cfg!r}|{size}|mujoco={mujoco.__version__}"
+        return f"{self.cfg!r}|{size}|mujoco={mujoco.__version__}|format={STATE_FORMAT}"
 
     # -- moving towels ---------------------------------------------------------------
     def place(self, i: int, positions: np.ndarray) -> None:
