@@ -84,3 +84,14 @@ def test_markdown_table_and_summary_say_what_happened():
 def test_missing_experiments_are_noted():
     notes = report.table_notes([], missing=["table_2_e02"])
     assert notes == ["not finished (see summary.md): table_2_e02"]
+
+
+def test_paper_numbers_stay_with_their_experiment_when_one_is_missing():
+    """Experiment 1 failed: experiment 2's row shows the paper's experiment 2, not 1."""
+    only_second = [
+        r for r in report.arm_results(_results(GNS), "table_2") if r.spec.experiment == 2
+    ]
+    rows = report.table_rows(only_second, paper_tables()[2])
+    paper = paper_tables()[2].experiments
+    assert rows[0]["experiment"] == 2
+    assert (rows[0]["paper_gn1"], rows[0]["paper_tries"]) == (paper[1].gn1, paper[1].tries)
