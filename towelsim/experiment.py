@@ -120,8 +120,7 @@ class _Job:
     def run(self) -> ExperimentResult:
         while not self._finished():
             refilled = self._refill_if_empty()
-            record = dataclasses.asdict(self.runner.one_try(len(self.result.records)))
-            record = json.loads(json.dumps(record, default=_jsonable))
+            record = json.loads(self.runner.one_try(len(self.result.records)).to_json())
             self._picture(record)
             self.result.records.append(record)
             self._log(record, refilled)
@@ -187,11 +186,3 @@ class _Job:
         paths = grasp_pictures(grasp, cloud, camera, self.run_dir, name)
         keep = {k: record[k] for k in ("try_index", "gn", "failure")}
         self.result.gallery.append({"outcome": outcome, **keep, **paths})
-
-
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(type(value).__name__)

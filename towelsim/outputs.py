@@ -97,10 +97,11 @@ def write_frame(out: Path, frame: Frame, roi_cloud: np.ndarray | None = None) ->
 
 
 def write_json(path: Path, record: dict) -> None:
-    path.write_text(json.dumps(record, indent=2, sort_keys=False, default=_jsonable) + "\n")
+    path.write_text(json.dumps(record, indent=2, sort_keys=False, default=jsonable) + "\n")
 
 
-def _jsonable(value):
+def jsonable(value):
+    """``json.dumps(..., default=jsonable)``: NumPy arrays and scalars, paths."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):

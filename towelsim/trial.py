@@ -21,6 +21,7 @@ import numpy as np
 from towelsim import planners
 from towelsim.grasp import Picker, PickResult
 from towelsim.outcome import Failure
+from towelsim.outputs import jsonable
 from towelsim.scene import TowelScene
 from towelsim.sensor import D435, D435Config
 
@@ -48,15 +49,7 @@ class TryRecord:
     detail: str = ""
 
     def to_json(self) -> str:
-        return json.dumps(dataclasses.asdict(self), default=_jsonable)
-
-
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(type(value).__name__)
+        return json.dumps(dataclasses.asdict(self), default=jsonable)
 
 
 class TrialRunner:
