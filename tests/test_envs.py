@@ -131,7 +131,9 @@ def on_a_towel(info: dict) -> np.ndarray:
 
 def test_async_vector_env_runs(tmp_path):
     fns = [lambda: make("towelsim/TowelPickTable-v0", pile_cache=tmp_path)] * 2
-    envs = gym.vector.AsyncVectorEnv(fns)
+    # "spawn": a forked worker can inherit a lock held by a thread of this process (the GL
+    # driver, numba, Open3D) and wait on it for ever; a fresh interpreter cannot.
+    envs = gym.vector.AsyncVectorEnv(fns, context="spawn")
     try:
         obs, infos = envs.reset(seed=[0, 1])
         assert obs["depth"].shape == (2, 120, 212)
