@@ -135,3 +135,22 @@ def test_the_smoke_benchmark_finds_missing_outputs(serial):
 
     missing = expected_outputs_missing(serial)  # only Table 6 was run
     assert missing == [f"table_{n}.{ext}" for n in range(1, 6) for ext in ("md", "csv")]
+
+
+def test_a_run_refuses_to_resume_under_a_changed_preset(tmp_path, monkeypatch):
+    """The run's identity holds the presets by value: same name, other settings → refused."""
+    import dataclasses as dc
+
+    from towelsim.experiments.protocols import ReproduceConfig, table_specs
+
+    from towelsim import campaign
+    from towelsim.errors import ConfigError
+
+    specs = table_specs(ReproduceConfig(tables=(6,), experiments=1, towels=2, tries=1))
+    campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
+    assert campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
+    name = specs[0].physics
+    changed = dc.replace(presets.get_preset(name), mesh_spacing=0.05)
+    monkeypatch.setitem(presets.PRESETS, name, changed)
+    with pytest.raises(ConfigError, match="preset of the same name with other settings"):
+        campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from pathlib import Path
 
@@ -39,7 +40,17 @@ class CampaignResult:
 
 
 def identity(kind: str, specs: list[ExperimentSpec]) -> dict:
-    return {"kind": kind, "experiments": [dataclasses.asdict(s) for s in specs]}
+    """What a resumed run must match: every experiment, and the physics presets by value (a
+    preset whose settings changed between sessions must not mix into one run)."""
+    from towelsim.presets import get_preset
+
+    presets = {s.physics: dataclasses.asdict(get_preset(s.physics)) for s in specs}
+    presets = json.loads(json.dumps(presets))  # as read back from run.json (lists, not tuples)
+    return {
+        "kind": kind,
+        "experiments": [dataclasses.asdict(s) for s in specs],
+        "presets": presets,
+    }
 
 
 def claim_run_dir(run_dir: Path, ident: dict, meta: dict) -> bool:
@@ -68,6 +79,8 @@ def _difference(saved: dict, ident: dict) -> str:
         diff = [k for k in y if x.get(k) != y[k]]
         if diff:
             return f"{y['arm']} experiment {y['experiment']} differs in {', '.join(diff)}"
+    if old.get("presets") != ident.get("presets"):
+        return "a physics preset of the same name with other settings"
     return "different settings"
 
 
