@@ -117,7 +117,6 @@ class Picker:
         #: called with the phase name as the simulation advances (e.g. a video recorder)
         self.observer: Callable[[str], None] | None = None
         self._phase = ""
-        self._empty_lift = False
 
     # -- the try ---------------------------------------------------------------------------
     def pick(self, position, approach, closing, width: float = 0.030) -> PickResult:
@@ -141,8 +140,8 @@ class Picker:
             self._timed(walls, "descend", self._descend, plan["descend"])
             self._timed(walls, "close", self._close)
             pinched = self._pinched()
-            self._timed(walls, "lift", self._lift, plan["lift"])
-            if self._empty_lift:
+            empty_lift = self._timed(walls, "lift", self._lift, plan["lift"])
+            if empty_lift:
                 lifted = []
             else:
                 self._timed(walls, "hold", self._run, self.cfg.gn.hold_time)
@@ -159,7 +158,7 @@ class Picker:
             return PickResult(0, [], Failure.UNSTABLE, phase_wall_s=walls, detail=str(err))
         failure = _classify(len(lifted), pinched)
         detail = ""
-        if self._empty_lift:
+        if empty_lift:
             detail = (
                 f"lift ended early: no cloth touched the gripper for {self.cfg.empty_lift_window} s"
             )
@@ -211,13 +210,15 @@ class Picker:
         return float(np.dot(rot[:, 0], pose.rotation[:, 0])) < 0.0
 
     # -- phases ------------------------------------------------------------------------------
-    def _timed(self, walls: dict, name: str, fn, *args) -> None:
+    def _timed(self, walls: dict, name: str, fn, *args):
+        """Run phase ``fn(*args)``, adding its wall time to ``walls[name]``; returns its value."""
         self._phase = name
         t0 = time.perf_counter()
-        fn(*args)
+        value = fn(*args)
         if self.observer is not None:
             self.observer(name)  # a frame after kinematic moves, too
         walls[name] = round(walls.get(name, 0.0) + time.perf_counter() - t0, 4)
+        return value
 
     def _to_pre_grasp(self, q: np.ndarray, width: float) -> None:
         m, d = self.scene.model, self.scene.data
@@ -271,12 +272,12 @@ class Picker:
                 return k
         return len(qs)
 
-    def _lift(self, qs: np.ndarray) -> None:
-        self._empty_lift = False
+    def _lift(self, qs: np.ndarray) -> bool:
+        """The lift; returns True if it ended early because nothing was held any more."""
         window = self.cfg.empty_lift_window
         if window is None:
             self._follow(qs, self.cfg.lift_speed)
-            return
+            return False
         d = self.scene.data
         last_touch = [d.time]
 
@@ -285,7 +286,7 @@ class Picker:
                 last_touch[0] = d.time
             return d.time - last_touch[0] >= window
 
-        self._empty_lift = self._follow(qs, self.cfg.lift_speed, stop=nothing_held)
+        return self._follow(qs, self.cfg.lift_speed, stop=nothing_held)
 
     def _close(self) -> None:
         self.robot.set_gripper_target(self.scene.data, 0.0)

@@ -17,7 +17,7 @@ from pathlib import Path
 from towelsim import figures
 from towelsim.experiment import ExperimentResult
 from towelsim.stats import Interval, paired_difference, unpaired_difference, wilson
-from towelsim.tally import ZERO, GNCounts, failure_counts, gn_counts, total
+from towelsim.tally import GNCounts, failure_counts, gn_counts, total
 
 CSV_FIELDS = (
     "experiment",
@@ -248,7 +248,7 @@ def write_figures(results, papers: dict, arms: dict[str, int], run_dir: Path) ->
 
 
 def totals_of(results, arms) -> GNCounts:
-    return total(gn_counts(r.records) for r in results.values() if r.spec.arm in arms) or ZERO
+    return total(gn_counts(r.records) for r in results.values() if r.spec.arm in arms)
 
 
 def write_text(path: Path, text: str) -> None:

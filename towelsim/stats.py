@@ -37,6 +37,10 @@ class Interval:
     low: float
     high: float
 
+    def to_dict(self) -> dict:
+        """JSON-ready: rounded to 6 digits, NaN (no interval) as ``None``."""
+        return {k: (round(v, 6) if v == v else None) for k, v in dataclasses.asdict(self).items()}
+
     def percent(self, digits: int = 1) -> str:
         """``"79.7% [77.0, 82.2]"``."""
         e, lo, hi = (100 * v for v in (self.estimate, self.low, self.high))

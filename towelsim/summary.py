@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 from towelsim import report
 from towelsim.run_info import now
 from towelsim.stats import Interval, unpaired_difference, wilson
@@ -47,16 +45,12 @@ def _table_entry(results, arm: str, number: int, paper) -> dict:
         "experiments": len(mine),
         "gn": counts.as_tuple(),
         "tries": counts.tries,
-        "success": _interval(wilson(counts.gn1, counts.tries)),
+        "success": wilson(counts.gn1, counts.tries).to_dict(),
         "refills": sum(r.refills for r in mine),
         "paper_gn": paper.total.as_tuple(),
         "paper_tries": paper.total.tries,
-        "paper_success": _interval(wilson(paper.total.gn1, paper.total.tries)),
+        "paper_success": wilson(paper.total.gn1, paper.total.tries).to_dict(),
     }
-
-
-def _interval(ci: Interval) -> dict:
-    return {k: (round(v, 6) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
 
 
 def _overall(results, arms: dict[str, int], papers: dict) -> dict | None:
@@ -70,11 +64,11 @@ def _overall(results, arms: dict[str, int], papers: dict) -> dict | None:
         "tables": [arms[a] for a in chosen],
         "successes": sim.gn1,
         "tries": sim.tries,
-        "success": _interval(wilson(sim.gn1, sim.tries)),
+        "success": wilson(sim.gn1, sim.tries).to_dict(),
         "paper_successes": paper.gn1,
         "paper_tries": paper.tries,
-        "paper_success": _interval(wilson(paper.gn1, paper.tries)),
-        "towelsim_minus_paper": _interval(diff),
+        "paper_success": wilson(paper.gn1, paper.tries).to_dict(),
+        "towelsim_minus_paper": diff.to_dict(),
     }
 
 
@@ -84,9 +78,9 @@ def _five_six(results, papers: dict) -> dict:
     )
     unpaired, paired = report.paper_comparison(papers[5], papers[6])
     return {
-        "towelsim_paired_by_pile": _interval(sim),
-        "paper_unpaired": _interval(unpaired),
-        "paper_paired_by_setting": _interval(paired),
+        "towelsim_paired_by_pile": sim.to_dict(),
+        "paper_unpaired": unpaired.to_dict(),
+        "paper_paired_by_setting": paired.to_dict(),
     }
 
 

@@ -95,7 +95,7 @@ def comparison(cfg, results) -> dict:
                 "successes": counts.gn1,
                 "gn": counts.as_tuple(),
                 "gn_shares": shares,
-                "success": _interval(ci),
+                "success": ci.to_dict(),
                 "success_text": ci.percent(),
                 "refills": sum(res.refills for res in mine),
                 "failures": failure_counts(records),
@@ -111,18 +111,14 @@ def comparison(cfg, results) -> dict:
             {
                 "a": a["planner"],
                 "b": b["planner"],
-                "paired_by_pile": _interval(paired),
+                "paired_by_pile": paired.to_dict(),
                 "paired_text": paired.points(),
-                "unpaired": _interval(unpaired),
+                "unpaired": unpaired.to_dict(),
                 "unpaired_text": unpaired.points(),
                 "excludes_zero": paired.excludes_zero(),
             }
         )
     return {"config": dataclasses.asdict(cfg), "planners": rows, "differences": pairs}
-
-
-def _interval(ci) -> dict:
-    return {k: (round(v, 6) if v == v else None) for k, v in dataclasses.asdict(ci).items()}
 
 
 def markdown(data: dict) -> str:
