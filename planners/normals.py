@@ -99,7 +99,9 @@ def _pca_normals(points, neighbors, count):  # pragma: no cover - compiled
             a11 += dy * dy
             a12 += dy * dz
             a22 += dz * dz
-        normals[p] = smallest_eigenvector(a00, a01, a02, a11, a12, a22)
+        normals[p, 0], normals[p, 1], normals[p, 2] = smallest_eigenvector(
+            a00, a01, a02, a11, a12, a22
+        )
     return normals
 
 
@@ -110,16 +112,15 @@ def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
 
 @nb.njit(cache=True)
 def smallest_eigenvector(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
-    """Unit eigenvector of the smallest eigenvalue of a symmetric 3x3 matrix (closed form).
+    """Unit eigenvector ``(x, y, z)`` of the smallest eigenvalue of a symmetric 3x3 matrix
+    (closed form; a tuple, so that the per-point call allocates nothing).
 
     Degenerate input (zero matrix, fewer than three distinct points) gives a valid unit vector
     orthogonal to what structure there is, ``(0, 0, 1)`` when there is none.
     """
-    out = np.zeros(3)
     scale = max(abs(a00), abs(a01), abs(a02), abs(a11), abs(a12), abs(a22))
     if scale == 0.0 or not math.isfinite(scale):
-        out[2] = 1.0
-        return out
+        return 0.0, 0.0, 1.0
     a00 /= scale
     a01 /= scale
     a02 /= scale
@@ -132,8 +133,7 @@ def smallest_eigenvector(a00, a01, a02, a11, a12, a22):  # pragma: no cover - co
         (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0
     )
     if p < 1e-12:  # isotropic: every direction is an eigenvector
-        out[2] = 1.0
-        return out
+        return 0.0, 0.0, 1.0
     c00 = b11 * b22 - a12 * a12
     c01 = a01 * b22 - a12 * a02
     c02 = a01 * a12 - b11 * a02
@@ -145,15 +145,16 @@ def smallest_eigenvector(a00, a01, a02, a11, a12, a22):  # pragma: no cover - co
     r1 = (a01, a11 - lam, a12)
     r2 = (a02, a12, a22 - lam)
     best = -1.0
+    x = y = z = 0.0
     for u, v in ((r0, r1), (r0, r2), (r1, r2)):
         c = _cross(u[0], u[1], u[2], v[0], v[1], v[2])
         norm2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
         if norm2 > best:
             best = norm2
-            out[0], out[1], out[2] = c[0], c[1], c[2]
+            x, y, z = c[0], c[1], c[2]
     if best > 1e-20:
-        out /= math.sqrt(best)
-        return out
+        norm = math.sqrt(best)
+        return x / norm, y / norm, z / norm
     return _orthogonal_to_largest_row(r0, r1, r2)
 
 
@@ -172,13 +173,11 @@ def _orthogonal_to_largest_row(r0, r1, r2):  # pragma: no cover - compiled
         if abs(row[2]) <= min(abs(row[0]), abs(row[1]))
         else (0 if abs(row[0]) <= abs(row[1]) else 1)
     )
-    e = [0.0, 0.0, 0.0]
-    e[axis] = 1.0
-    c = _cross(row[0], row[1], row[2], e[0], e[1], e[2])
+    e0 = 1.0 if axis == 0 else 0.0
+    e1 = 1.0 if axis == 1 else 0.0
+    e2 = 1.0 if axis == 2 else 0.0
+    c = _cross(row[0], row[1], row[2], e0, e1, e2)
     norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
-    out = np.zeros(3)
     if norm == 0.0:
-        out[2] = 1.0
-        return out
-    out[0], out[1], out[2] = c[0] / norm, c[1] / norm, c[2] / norm
-    return out
+        return 0.0, 0.0, 1.0
+    return c[0] / norm, c[1] / norm, c[2] / norm

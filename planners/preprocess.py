@@ -175,13 +175,17 @@ def preprocess(
 @nb.njit(cache=True)
 def _crop(cloud, rotation, translation, lo, hi, min_depth, max_depth):  # pragma: no cover
     """Valid (finite, depth in range) points inside the box, in the working frame, and the
-    ``(x, y)`` bounds of those."""
+    ``(x, y)`` bounds of those. Only the points inside are written (most of a frame is not)."""
     n = cloud.shape[0]
     out = np.empty((n, 3))
     count = 0
     valid = 0
     low = np.full(2, np.inf)
     high = np.full(2, -np.inf)
+    r00, r01, r02 = rotation[0, 0], rotation[0, 1], rotation[0, 2]
+    r10, r11, r12 = rotation[1, 0], rotation[1, 1], rotation[1, 2]
+    r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
+    t0, t1, t2 = translation[0], translation[1], translation[2]
     for i in range(n):
         x, y, z = np.float64(cloud[i, 0]), np.float64(cloud[i, 1]), np.float64(cloud[i, 2])
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and z > 0):
@@ -189,15 +193,13 @@ def _crop(cloud, rotation, translation, lo, hi, min_depth, max_depth):  # pragma
         valid += 1
         if not (min_depth <= z <= max_depth):
             continue
-        inside = True
-        for a in range(3):
-            v = rotation[a, 0] * x + rotation[a, 1] * y + rotation[a, 2] * z + translation[a]
-            out[count, a] = v
-            inside = inside and lo[a] <= v <= hi[a]
-        if inside:
-            for a in range(2):
-                low[a] = min(low[a], out[count, a])
-                high[a] = max(high[a], out[count, a])
+        u = r00 * x + r01 * y + r02 * z + t0
+        v = r10 * x + r11 * y + r12 * z + t1
+        w = r20 * x + r21 * y + r22 * z + t2
+        if lo[0] <= u <= hi[0] and lo[1] <= v <= hi[1] and lo[2] <= w <= hi[2]:
+            out[count, 0], out[count, 1], out[count, 2] = u, v, w
+            low[0], low[1] = min(low[0], u), min(low[1], v)
+            high[0], high[1] = max(high[0], u), max(high[1], v)
             count += 1
     return out, valid, count, low, high
 
