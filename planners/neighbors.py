@@ -9,7 +9,7 @@ The search, per point:
 
 1. **Window.** Every point of the ``(2 r0 + 1)^2`` cells around the point's cell (``r0 = 3``
    for 20 neighbours on a 3 mm grid) is a candidate: seven contiguous runs, no per-cell loop.
-   Candidates farther than ``tau`` (the previous point's k-th distance times 1.5, a guess that
+   Candidates farther than ``tau`` (the previous point's k-th distance times 1.3, a guess that
    only decides how many candidates are sorted) are set aside; if fewer than ``k`` remain,
    all window candidates are kept.
 2. **Sort.** The kept candidates are bucket-sorted on their squared distance (64 buckets over
@@ -35,7 +35,7 @@ import numpy as np
 #: grids larger than this many cells are coarsened (a cloud spread over tens of metres)
 MAX_GRID_CELLS = 1 << 24
 #: the guess of the k-th squared distance is the previous point's times this
-_TAU_GROWTH = 1.5
+_TAU_GROWTH = 1.3
 _BUCKETS = 64
 #: slack on the window border for the rounding of cell indices, metres
 _BORDER_SLACK = 1e-9
