@@ -316,3 +316,16 @@ def test_config_validation():
     cfg = dataclasses.replace(R.robot_config("basket"), grip_force=10.0)
     model = R.robot_only_model("basket", cfg, environment=False)
     assert model.actuator(rn.scoped(rn.GRIPPER_ACTUATOR)).forcerange[1] == 10.0
+
+
+def test_finger_forces_ignore_cloth_contacts_away_from_the_fingers():
+    """A flex side of a contact has geom -1; it must not be read as the last geom's body
+    (a towel resting on the table once showed up as 8 N on the right finger)."""
+    from towelsim.known_cases import lay_flat
+    from towelsim.scene import TowelScene
+
+    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
+    lay_flat(scene)
+    m, d = scene.model, scene.data
+    assert any(c.flex[0] >= 0 or c.flex[1] >= 0 for c in d.contact[: d.ncon])
+    np.testing.assert_array_equal(scene.robot.finger_normal_forces(m, d), [0.0, 0.0])

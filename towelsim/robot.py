@@ -329,7 +329,9 @@ class RobotHandle:
         forces = np.zeros(2)
         wrench = np.zeros(6)
         for i in range(data.ncon):
-            bodies = model.geom_bodyid[data.contact[i].geom]
+            geoms = data.contact[i].geom
+            # a flex side of a contact has geom -1: not a body (indexing would wrap around)
+            bodies = [int(model.geom_bodyid[g]) for g in geoms if g >= 0]
             for k, finger in enumerate(self.fingers):
                 if finger in bodies:
                     mujoco.mj_contactForce(model, data, i, wrench)
