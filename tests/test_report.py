@@ -78,7 +78,10 @@ def test_markdown_table_and_summary_say_what_happened():
     assert data["table_6_minus_5"]["towelsim_paired_by_pile"]["estimate"] == pytest.approx(0.25)
     text = summary_markdown(data)
     assert "Table 6 (convex wrinkle) minus Table 5" in text
-    assert "22 tries made in 60.0 s this session: 22.0 tries/minute" in text
+    assert "22 tries made in 60.0 s this session: 22.0 tries/minute (all workers)\n" in text
+    outcome.errors = {"table_2_e02": "SimulationUnstableError: ..."}
+    text = summary_markdown(summary_data(CFG, outcome, arms, paper_tables(), meta, []))
+    assert "includes 1 failed experiment(s), whose tries are not counted" in text
 
 
 def test_missing_experiments_are_noted():

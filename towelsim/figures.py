@@ -89,11 +89,13 @@ def _grid(plt, panels: int, width: float, height: float, columns: int = 3):
 
 
 def _rates(ax, rows, colour: str, name: str, offset: float) -> None:
-    rows = [(s, n) for s, n in rows if n > 0]
-    if not rows:
+    """One point per experiment with tries, at its own experiment number (an experiment
+    without tries, e.g. one that failed, leaves a gap rather than renumbering the rest)."""
+    numbered = [(k + 1, s, n) for k, (s, n) in enumerate(rows) if n > 0]
+    if not numbered:
         return
-    cis = [wilson(s, n) for s, n in rows]
-    x = np.arange(1, len(rows) + 1) + offset
+    cis = [wilson(s, n) for _, s, n in numbered]
+    x = np.array([k for k, _, _ in numbered], dtype=float) + offset
     y = np.array([c.estimate for c in cis])
     err = np.array([[c.estimate - c.low for c in cis], [c.high - c.estimate for c in cis]])
     err = np.maximum(err, 0.0)

@@ -179,8 +179,15 @@ def _timing_lines(data: dict) -> list[str]:
     wall = data["run"]["session_wall_s"]
     fresh = t["tries"] - data["run"]["resumed_tries"]
     rate = 60.0 * fresh / wall if wall > 0 else float("nan")
+    failed = len(data.get("errors") or {})
+    caveat = (
+        f"; the wall time includes {failed} failed experiment(s), whose tries are not counted"
+        if failed
+        else ""
+    )
     return [
-        f"* {fresh} tries made in {wall} s this session: {rate:.1f} tries/minute (all workers)",
+        f"* {fresh} tries made in {wall} s this session: {rate:.1f} tries/minute "
+        f"(all workers){caveat}",
         f"* wall time per try: median {t['median_try_wall_s']} s, mean {t['mean_try_wall_s']} s",
         f"* planner latency: median {t['median_plan_ms']} ms",
     ]
