@@ -207,6 +207,9 @@ def graph_edges(
         neighbors, dist2, normals, convex, concave, graph_neighbors, equation
     )
     weights = segmentation.packed_weights(packed)
+    if len(ends) == 0:  # the narrow form: the nodes are in the packed values
+        low = (packed & np.uint64(0xFFFFFFFF)).astype(np.int64)
+        return np.stack([low >> 16, low & 0xFFFF], axis=1), weights
     return np.stack([ends & 0xFFFFFFFF, ends >> 32], axis=1), weights
 
 
@@ -220,17 +223,18 @@ def graph_packed(
     equation: int = CONVEX_EQUATION,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`graph_edges` as :func:`segmentation.segment_packed` takes it, in one pass:
-    ``(ends, packed)``, the ends as ``a | b << 32`` and the packed keys of the float32
-    weights."""
+    ``(ends, packed)`` in the narrow form (``ends`` empty) for clouds of at most
+    ``segmentation.NARROW_NODES`` points, else in the wide form."""
     distinct = convex if equation == CONVEX_EQUATION else concave
-    return _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors)
+    narrow = neighbors.shape[0] <= segmentation.NARROW_NODES
+    return _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors, narrow)
 
 
 @nb.njit(cache=True)
-def _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors):  # pragma: no cover
+def _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors, narrow):  # pragma: no cover
     m = neighbors.shape[0]
     kg = min(graph_neighbors, neighbors.shape[1])
-    ends = np.empty(m * kg, dtype=np.int64)
+    ends = np.empty(0 if narrow else m * kg, dtype=np.int64)
     packed = np.empty(m * kg, dtype=np.uint64)
     weight = np.empty(1, dtype=np.float32)
     bits = weight.view(np.uint32)
@@ -247,11 +251,14 @@ def _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors):  # prag
             dot = normals[p, 0] * normals[q, 0] + normals[p, 1] * normals[q, 1]
             dot += normals[p, 2] * normals[q, 2]
             weight[0] = -dot if distinct[p, t] else dot
-            ends[e] = p | (q << 32)
-            key = np.uint64(segmentation.sortable_key32(bits[0]))
-            packed[e] = (key << np.uint64(32)) | np.uint64(e)
+            key = segmentation.sortable_key32(bits[0])
+            if narrow:
+                packed[e] = segmentation.narrow_value(key, p, q)
+            else:
+                ends[e] = p | (q << 32)
+                packed[e] = (np.uint64(key) << np.uint64(32)) | np.uint64(e)
             e += not repeat
-    return ends[:e], packed[:e]
+    return ends[: 0 if narrow else e], packed[:e]
 
 
 @nb.njit(cache=True)

@@ -30,6 +30,11 @@ __all__ = ["felzenszwalb", "stable_argsort"]
 _DIGIT_BITS = 11  # 2048 buckets: the counts stay in L1
 _DIGITS = 1 << _DIGIT_BITS
 
+#: graphs with at most this many nodes use the narrow packed form (see segment_packed)
+NARROW_NODES = 1 << 16
+#: the ``ends`` of a narrow packed graph: none
+NO_ENDS = np.empty(0, dtype=np.int64)
+
 
 def felzenszwalb(
     num_nodes: int, edges: np.ndarray, weights: np.ndarray, k: float, min_size: int = 0
@@ -61,6 +66,8 @@ def segment_trusted(
     """:func:`felzenszwalb` without the input checks, for callers that built a valid graph
     (contiguous int64 edges in range, finite float32/float64 weights)."""
     if weights.dtype == np.float32 and len(weights) < 1 << 32:
+        if num_nodes <= NARROW_NODES:
+            return segment_packed(num_nodes, NO_ENDS, narrow_keys(weights, edges), k, min_size)
         ends = edges[:, 0] | (edges[:, 1] << 32)
         return segment_packed(num_nodes, ends, packed_keys(weights), k, min_size)
     order = stable_argsort(weights)
@@ -70,21 +77,59 @@ def segment_trusted(
 def segment_packed(
     num_nodes: int, ends: np.ndarray, packed: np.ndarray, k: float, min_size: int
 ) -> np.ndarray:
-    """FH on a graph given as int64 ``ends`` (``a | b << 32``, one load per edge) and
-    :func:`packed_keys` of float32 weights (``packed`` is sorted in place).
+    """FH on a graph given as sortable keys of float32 weights, ``packed`` (sorted in place).
 
-    The weight of edge ``e`` is the float32 whose sortable key is ``packed[e] >> 32``; its low
-    32 bits are ``e``. Sorting the packed values is then the stable sort of the weights, and
-    the merge loop reads the weight back from the key (exactly: the key is a bijection, but
-    for ``-0.0``, which becomes ``+0.0``, the same number).
+    The weight of an edge is the float32 whose sortable key is the high 32 bits of its packed
+    value. Sorting the packed values by those bits (a stable LSD radix sort) is then the
+    stable sort of the weights, and the merge loop reads the weight back from the key
+    (exactly: the key is a bijection, but for ``-0.0``, which becomes ``+0.0``, the same
+    number). The low 32 bits say which nodes the edge joins, in one of two forms:
+
+    * *narrow* (``ends`` empty, :data:`NO_ENDS`; graphs of at most :data:`NARROW_NODES`
+      nodes, :func:`narrow_keys`): the nodes themselves, ``a << 16 | b``. The sorted values
+      carry everything the merge loop needs, in the order it needs it.
+    * *wide* (:func:`packed_keys`): the edge's index ``e``, and ``ends[e] = a | b << 32``
+      (int64) holds its nodes: one more load per edge, from anywhere in ``ends``; about
+      twice as slow in the merge loop.
     """
     _radix_sort_high32(packed)
     return _segment_sorted(num_nodes, ends, packed, k, min_size)
 
 
 def packed_keys(weights: np.ndarray) -> np.ndarray:
-    """``key(w_e) << 32 | e`` for float32 weights (see :func:`segment_packed`)."""
+    """``key(w_e) << 32 | e`` for float32 weights (the wide form of :func:`segment_packed`)."""
     return _packed_keys(np.ascontiguousarray(weights, dtype=np.float32).view(np.uint32))
+
+
+def narrow_keys(weights: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """``key(w_e) << 32 | a << 16 | b`` (the narrow form of :func:`segment_packed`) for
+    float32 weights and ``(E, 2)`` edges between nodes below :data:`NARROW_NODES`."""
+    bits = np.ascontiguousarray(weights, dtype=np.float32).view(np.uint32)
+    return _narrow_keys(bits, np.ascontiguousarray(edges, dtype=np.int64))
+
+
+@nb.njit(cache=True)
+def _narrow_keys(bits, edges):  # pragma: no cover - compiled
+    out = np.empty(bits.shape[0], dtype=np.uint64)
+    for e in range(bits.shape[0]):
+        out[e] = narrow_value(sortable_key32(bits[e]), edges[e, 0], edges[e, 1])
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def narrow_value(key, a, b):  # pragma: no cover - compiled
+    """The packed value of an edge ``(a, b)`` with weight key ``key``, narrow form."""
+    return (np.uint64(key) << np.uint64(32)) | (np.uint64(a) << np.uint64(16)) | np.uint64(b)
+
+
+@nb.njit(cache=True, inline="always")
+def _pair(value, ends):  # pragma: no cover - compiled
+    """The two nodes of a packed edge value, in either form."""
+    if ends.shape[0] == 0:
+        a = (value >> np.uint64(16)) & np.uint64(0xFFFF)
+        return np.int32(a), np.int32(value & np.uint64(0xFFFF))
+    pair = ends[value & np.uint64(0xFFFFFFFF)]
+    return np.int32(pair & 0xFFFFFFFF), np.int32(pair >> 32)
 
 
 def packed_weights(packed: np.ndarray) -> np.ndarray:
@@ -169,18 +214,13 @@ def _segment_sorted(num_nodes, ends, packed, k, min_size):  # pragma: no cover -
     rank = np.zeros(num_nodes, dtype=np.int8)
     size = np.ones(num_nodes, dtype=np.int32)
     threshold = np.full(num_nodes, k)
-    n = packed.shape[0]
-    sa = np.empty(n, dtype=np.int32)  # the ends in sorted order, for the min_size pass
-    sb = np.empty(n, dtype=np.int32)
     weight = np.empty(1, dtype=np.uint32)
     as_float = weight.view(np.float32)
-    for i in range(n):
+    for i in range(packed.shape[0]):
         v = packed[i]
-        e = v & np.uint64(0xFFFFFFFF)
-        pair = ends[e]
-        sa[i], sb[i] = np.int32(pair & 0xFFFFFFFF), np.int32(pair >> 32)
-        ra = _find(parent, sa[i])
-        rb = _find(parent, sb[i])
+        a, b = _pair(v, ends)
+        ra = _find(parent, a)
+        rb = _find(parent, b)
         if ra == rb:
             continue
         weight[0] = _key_to_float32(np.uint32(v >> np.uint64(32)))
@@ -188,9 +228,10 @@ def _segment_sorted(num_nodes, ends, packed, k, min_size):  # pragma: no cover -
         if w <= threshold[ra] and w <= threshold[rb]:
             root = _join(parent, rank, size, ra, rb)
             threshold[root] = w + k / size[root]
-    for i in range(n):
-        ra = _find(parent, sa[i])
-        rb = _find(parent, sb[i])
+    for i in range(packed.shape[0]):
+        a, b = _pair(packed[i], ends)
+        ra = _find(parent, a)
+        rb = _find(parent, b)
         if ra != rb and (size[ra] < min_size or size[rb] < min_size):
             _join(parent, rank, size, ra, rb)
     return _relabel(parent)

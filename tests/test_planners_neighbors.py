@@ -96,3 +96,52 @@ def test_packed_fh_gives_the_labels_of_the_argsort_fh():
         slow = segmentation._segment(n, edges, weights, order, k, min_size)
         fast = segmentation.segment_trusted(n, edges, weights, k, min_size)
         assert np.array_equal(fast, slow)
+
+
+def test_narrow_and_wide_packed_forms_give_the_same_labels():
+    rng = np.random.default_rng(12)
+    for _ in range(30):
+        n = int(rng.integers(1, 300))
+        edges = rng.integers(0, n, size=(int(rng.integers(0, 6 * n)), 2))
+        weights = np.round(rng.uniform(-1, 1, len(edges)), 2).astype(np.float32)
+        ends = edges[:, 0] | (edges[:, 1] << 32)
+        wide = segmentation.segment_packed(n, ends, segmentation.packed_keys(weights), 3.0, 4)
+        narrow = segmentation.segment_packed(
+            n, segmentation.NO_ENDS, segmentation.narrow_keys(weights, edges), 3.0, 4
+        )
+        assert np.array_equal(wide, narrow)
+
+
+def test_graphs_beyond_the_narrow_form_take_the_wide_one():
+    rng = np.random.default_rng(13)
+    n = segmentation.NARROW_NODES + 5000
+    edges = rng.integers(0, n, size=(3 * n, 2))
+    edges[:100] = [n - 1, n - 2]  # nodes that do not fit in 16 bits, with tied weights
+    weights = np.round(rng.uniform(-1, 1, len(edges)), 2).astype(np.float32)
+    order = np.argsort(weights, kind="stable")
+    slow = segmentation._segment(n, edges, weights, order, 3.0, 10)
+    assert np.array_equal(segmentation.segment_trusted(n, edges, weights, 3.0, 10), slow)
+
+
+def test_graph_edges_are_the_undirected_knn_pairs_weighted_by_eq2():
+    from towelsim.planners import convexity, normals
+
+    rng = np.random.default_rng(14)
+    xy = np.stack(np.meshgrid(np.arange(20), np.arange(15)), axis=-1).reshape(-1, 2) * 0.003
+    ridge = 0.01 * np.exp(-(((xy[:, 0] - 0.03) / 0.008) ** 2))
+    points = np.column_stack([xy, ridge + rng.normal(0, 3e-4, len(xy))])
+    nbr, d2 = neighbors.knn(points, 8, 0.003, 0.02)
+    nrm = normals.estimate_normals(points, nbr, 8, np.array([0.03, 0.02, 1.0]))
+    convex, concave, _ = convexity.neighborhood_convexity(points, nrm, nbr, np.radians(15), 8)
+    edges, weights = convexity.graph_edges(nbr, d2, nrm, convex, concave, 8)
+    pairs = {tuple(sorted(e)) for e in edges.tolist()}
+    listed = {tuple(sorted((p, int(q)))) for p in range(len(points)) for q in nbr[p] if q >= 0}
+    assert len(pairs) == len(edges) and pairs == listed
+    sign = {
+        (p, int(q)): -1.0 if convex[p, t] else 1.0
+        for p in range(len(points))
+        for t, q in enumerate(nbr[p])
+    }
+    for (a, b), w in zip(edges.tolist(), weights, strict=True):
+        dot = float(nrm[a] @ nrm[b])
+        assert w == np.float32(sign[(a, b)] * dot)
