@@ -257,28 +257,35 @@ def analyze(
         nrm = normals.estimate_normals(
             frame.points, nbr, cfg.normal_neighbors, frame.viewpoint, cfg.normal_backend
         )
-    with timer("convexity"):
+    with timer("convexity"):  # the criterion, the scores, the border and the graph's weights
         columns = max(cfg.score_neighbors, cfg.graph_neighbors)
         near = np.ascontiguousarray(nbr[:, :columns])
         near_dist2 = np.ascontiguousarray(dist2[:, :columns])
         beta = math.radians(cfg.beta_thresh)
-        convex, concave, scores = convexity.neighborhood_convexity(
-            frame.points, nrm, near, beta, cfg.score_neighbors
+        convex, concave, scores, border, ends, packed = convexity.pair_pass(
+            frame.points,
+            nrm,
+            near,
+            near_dist2,
+            beta,
+            cfg.score_neighbors,
+            cfg.graph_neighbors,
+            cfg.equation,
+            cfg.border_ratio,
         )
         eligible = np.ones(len(frame.points), dtype=bool)
         if cfg.exclude_border:
-            eligible = ~convexity.border_points(
-                frame.points, near, cfg.score_neighbors, cfg.border_ratio
-            )
+            eligible = ~convexity.grow_border(border, near, cfg.score_neighbors)
     with timer("segment"):
-        labels = segment(len(frame.points), near, near_dist2, nrm, convex, concave, cfg)
+        labels = segmentation.segment_packed(len(frame.points), ends, packed, cfg.k, cfg.min_size)
     return WrinkleAnalysis(frame, near, near_dist2, nrm, convex, concave, scores, labels, eligible)
 
 
 def segment(
     num_points, near, near_dist2, nrm, convex, concave, cfg: ConvexWrinkleConfig
 ) -> np.ndarray:
-    """Step 3: FH over the kNN graph weighted by Eq. (1) or (2)."""
+    """Step 3: FH over the kNN graph weighted by Eq. (1) or (2) (from an analysis, e.g. with
+    another ``k``; :func:`analyze` builds the same graph inside its pair pass)."""
     ends, packed = convexity.graph_packed(
         near, near_dist2, nrm, convex, concave, cfg.graph_neighbors, cfg.equation
     )

@@ -167,17 +167,13 @@ def _neighborhood_kernel(points, normals, neighbors, beta_thresh, n):  # pragma:
             if q < 0:
                 break
             dx, dy, dz = px - points[q, 0], py - points[q, 1], pz - points[q, 2]
-            length = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if length == 0.0:
+            apart, is_convex, is_concave = _criterion(
+                dx, dy, dz, nx, ny, nz, normals, q, cos_t, sin_t
+            )
+            if not apart:
                 continue
-            ci = (nx * dx + ny * dy + nz * dz) / length
-            cj = (normals[q, 0] * dx + normals[q, 1] * dy + normals[q, 2] * dz) / length
-            big, small = max(ci, cj), min(ci, cj)
-            root = math.sqrt(max(0.0, 1.0 - big * big))
-            distinct = (big >= -cos_t) & (small <= big * cos_t - root * sin_t)
-            is_convex = distinct & (ci > cj)
             convex[p, t] = is_convex
-            concave[p, t] = distinct & (ci < cj)
+            concave[p, t] = is_concave
             if t < n:
                 found += 1
                 if is_convex:
@@ -185,6 +181,124 @@ def _neighborhood_kernel(points, normals, neighbors, beta_thresh, n):  # pragma:
                     total += math.acos(min(max(dot, -1.0), 1.0))
         scores[p] = total / max(found, 1)
     return convex, concave, scores
+
+
+@nb.njit(cache=True, inline="always")
+def _criterion(dx, dy, dz, nx, ny, nz, normals, q, cos_t, sin_t):  # pragma: no cover
+    """``(apart, convex, concave)`` of the pair ``(p, q)``, ``d = p - q``, ``n_p = (nx, ny,
+    nz)`` (see :func:`_neighborhood_kernel` for the algebra); ``apart`` is False for two
+    points at the same place (no criterion)."""
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if length == 0.0:
+        return False, False, False
+    ci = (nx * dx + ny * dy + nz * dz) / length
+    cj = (normals[q, 0] * dx + normals[q, 1] * dy + normals[q, 2] * dz) / length
+    big, small = max(ci, cj), min(ci, cj)
+    root = math.sqrt(max(0.0, 1.0 - big * big))
+    distinct = (big >= -cos_t) & (small <= big * cos_t - root * sin_t)
+    return True, distinct & (ci > cj), distinct & (ci < cj)
+
+
+def pair_pass(
+    points: np.ndarray,
+    normals: np.ndarray,
+    neighbors: np.ndarray,
+    dist2: np.ndarray,
+    beta_thresh: float,
+    n: int,
+    graph_neighbors: int,
+    equation: int,
+    border_ratio: float,
+):
+    """:func:`neighborhood_convexity`, the unexpanded :func:`border_points` test and
+    :func:`graph_packed` in one pass over the kNN pairs (each pair's points, normals and
+    offsets are read once): the planner's hot path. Bit-identical to the three functions.
+
+    Returns ``(convex, concave, scores, border, ends, packed)``; ``border`` is
+    :func:`border_points` before its growth by one neighbourhood (:func:`grow_border`).
+    """
+    narrow = neighbors.shape[0] <= segmentation.NARROW_NODES
+    return _pair_pass_kernel(
+        points,
+        normals,
+        neighbors,
+        dist2,
+        beta_thresh,
+        n,
+        graph_neighbors,
+        equation == CONVEX_EQUATION,
+        border_ratio,
+        narrow,
+    )
+
+
+def grow_border(border: np.ndarray, neighbors: np.ndarray, n: int) -> np.ndarray:
+    """The growth step of :func:`border_points`."""
+    return _grow(border, neighbors, n)
+
+
+@nb.njit(cache=True)
+def _pair_pass_kernel(
+    points, normals, neighbors, dist2, beta_thresh, n, graph_neighbors, by_convex, ratio, narrow
+):  # pragma: no cover - compiled
+    m, k = neighbors.shape
+    convex = np.zeros((m, k), dtype=np.bool_)
+    concave = np.zeros((m, k), dtype=np.bool_)
+    scores = np.zeros(m)
+    border = np.zeros(m, dtype=np.bool_)
+    cos_t, sin_t = math.cos(beta_thresh), math.sin(beta_thresh)
+    kg = min(graph_neighbors, k)
+    nb_ = min(n, k)
+    ends = np.empty(0 if narrow else m * kg, dtype=np.int64)
+    packed = np.empty(m * kg, dtype=np.uint64)
+    weight = np.empty(1, dtype=np.float32)
+    bits = weight.view(np.uint32)
+    farthest = _farthest(neighbors, dist2, kg)
+    e = 0
+    for p in range(m):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        nx, ny, nz = normals[p, 0], normals[p, 1], normals[p, 2]
+        total = 0.0
+        found = 0
+        sx = sy = spread = 0.0
+        listed = 0
+        for t in range(k):
+            q = neighbors[p, t]
+            if q < 0:
+                break
+            dx, dy, dz = px - points[q, 0], py - points[q, 1], pz - points[q, 2]
+            if t < nb_:  # the border test's sums, as _border_kernel adds them (q - p)
+                hx, hy = points[q, 0] - px, points[q, 1] - py
+                sx += hx
+                sy += hy
+                spread += math.sqrt(hx * hx + hy * hy)
+                listed += 1
+            apart, is_convex, is_concave = _criterion(
+                dx, dy, dz, nx, ny, nz, normals, q, cos_t, sin_t
+            )
+            dot = nx * normals[q, 0] + ny * normals[q, 1]
+            dot += nz * normals[q, 2]
+            if apart:
+                convex[p, t] = is_convex
+                concave[p, t] = is_concave
+                if t < n:
+                    found += 1
+                    if is_convex:
+                        total += math.acos(min(max(dot, -1.0), 1.0))
+            if t < kg:
+                repeat = (q < p) & _listed(neighbors, farthest, q, p, dist2[p, t], kg)
+                distinct = convex[p, t] if by_convex else concave[p, t]
+                weight[0] = -dot if distinct else dot
+                key = segmentation.sortable_key32(bits[0])
+                if narrow:
+                    packed[e] = segmentation.narrow_value(key, p, q)
+                else:
+                    ends[e] = p | (q << 32)
+                    packed[e] = (np.uint64(key) << np.uint64(32)) | np.uint64(e)
+                e += not repeat
+        scores[p] = total / max(found, 1)
+        border[p] = listed < n or math.sqrt(sx * sx + sy * sy) > ratio * spread
+    return convex, concave, scores, border, ends[: 0 if narrow else e], packed[:e]
 
 
 def graph_edges(

@@ -119,3 +119,28 @@ def test_equation_2_candidate_is_the_convex_band_not_the_valley():
     on_ridge = np.abs(ridge.across_distance(x[members], y[members])) < 1.2 * ridge.sigma
     in_valley = np.abs(valley.across_distance(x[members], y[members])) < valley.sigma
     assert on_ridge.mean() > 0.95 and not in_valley.any()
+
+
+@pytest.mark.parametrize("size", [(40, 30), (300, 240)])  # narrow and wide (> 65,536) graphs
+def test_the_pair_pass_equals_the_three_separate_kernels(size):
+    from towelsim.planners import neighbors, normals
+
+    rng = np.random.default_rng(size[0])
+    xy = np.stack(np.meshgrid(np.arange(size[0]), np.arange(size[1])), axis=-1).reshape(-1, 2)
+    xy = xy * 0.003 + rng.normal(0, 3e-4, xy.shape)
+    keep = rng.random(len(xy)) > 0.05  # holes: border points and short neighbour lists
+    z = 0.01 * np.sin(xy[keep, 0] / 0.01) + rng.normal(0, 5e-4, keep.sum())
+    points = np.column_stack([xy[keep], z])
+    nbr, d2 = neighbors.knn(points, 20, 0.003, 0.006)
+    nrm = normals.estimate_normals(points, nbr, 20, np.array([0.0, 0.0, 1.0]))
+    beta = np.radians(15.0)
+    for equation in (1, 2):
+        fused = convexity.pair_pass(points, nrm, nbr, d2, beta, 20, 20, equation, 0.35)
+        convex, concave, scores = convexity.neighborhood_convexity(points, nrm, nbr, beta, 20)
+        ends, packed = convexity.graph_packed(nbr, d2, nrm, convex, concave, 20, equation)
+        border = convexity.border_points(points, nbr, 20, 0.35)
+        expected = (convex, concave, scores, ends, packed)
+        for a, b in zip(fused[:3] + fused[4:], expected, strict=True):
+            assert np.array_equal(a, b)
+        assert np.array_equal(convexity.grow_border(fused[3], nbr, 20), border)
+    assert (len(ends) == 0) == (size[0] < 100)  # the wide form only for the large cloud
