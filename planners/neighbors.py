@@ -17,8 +17,10 @@ The search, per point:
    there) and the nearly sorted result is finished by insertion sort, which is exact.
 3. **Proof.** Any point outside the window is farther horizontally than the window's border
    from the query; if the k-th distance found is below it, the k found are the k nearest.
-   Otherwise (a point near a hole or the outline, about 4 % of a pile) the query is redone by
-   the plain ring-by-ring search, which stops on the same bound ring by ring.
+   Otherwise (a point near a hole or the outline, 4-8 % of a pile) the query is redone with
+   a window one cell larger, which proves nearly all of them (906 of 910 on a synthetic
+   848x480 pile, 1671 of 1698 at 640x480), and only then by the plain ring-by-ring search,
+   which stops on the same bound ring by ring.
 
 A top-down view of a pile puts about one point in a cell, so a query sorts some 25 of its 48
 window candidates: ~0.25 µs per point on one core (the ring search with an insertion into the
@@ -145,7 +147,8 @@ def _knn_kernel(points, k, cell, origin, max_radius):  # pragma: no cover - comp
     occupancy = 1
     for c in range(nx * ny):
         occupancy = max(occupancy, start[c + 1] - start[c])
-    cap = occupancy * (2 * r0 + 1) ** 2
+    r1 = min(r0 + 1, _max_ring(cell, max_radius))  # the fallback window
+    cap = occupancy * (2 * r1 + 1) ** 2
     near_d, near_i = np.empty(cap), np.empty(cap, dtype=np.int64)
     sort_d, sort_i = np.empty(cap), np.empty(cap, dtype=np.int64)
     buckets = np.empty(cap, dtype=np.int64)
@@ -160,10 +163,16 @@ def _knn_kernel(points, k, cell, origin, max_radius):  # pragma: no cover - comp
         _bucket_sort(near_d, near_i, n, t2, sort_d, sort_i, buckets, counts)
         found = min(n, k)
         border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r0, cell, origin)
+        if not ((found == k and sort_d[k - 1] < border * border) or border >= max_radius):
+            # near a hole or the outline: a window one cell larger, every candidate
+            n = _gather(points, p, r1, max_r2, start, members, ci, cj, nx, ny, near_d, near_i)
+            _bucket_sort(near_d, near_i, n, max_r2, sort_d, sort_i, buckets, counts)
+            found = min(n, k)
+            border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r1, cell, origin)
         if (found == k and sort_d[k - 1] < border * border) or border >= max_radius:
             index[p, :found] = sort_i[:found]
             dist2[p, :found] = sort_d[:found]
-        else:  # the window may miss a neighbour: search ring by ring
+        else:  # the windows may miss a neighbour: search ring by ring
             found = _ring_query(
                 points,
                 p,
