@@ -134,3 +134,38 @@ def test_deep_towels_are_frozen_for_the_try_and_thawed_after():
     assert any(f == [0, 1] for f in frozen_during), frozen_during
     assert scene.frozen == [] and result.gn == 0
     np.testing.assert_array_equal(scene.model.flex_contype, contype)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="mass-scaled soft contact: a 0.2 g towel vertex cannot push back on the pads, so a "
+    "20 N grip carries 1-2 N across a fold (experiments/grasp_lab.md, 'Pinch force'); fix the "
+    "cloth-cloth contact, do not tune the pads to pass this",
+)
+def test_a_pinched_fold_carries_the_grip_force():
+    import mujoco
+
+    scene = table_scene(1)
+    lay_folded(scene, [0])
+    m, d = scene.model, scene.data
+    pads = [int(p) for p in scene.robot.pads]
+    held = []
+
+    def pad_forces(phase: str) -> None:
+        if phase != "hold":
+            return
+        wrench, total = np.zeros(6), np.zeros(2)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for k, pad in enumerate(pads):
+                if pad in (c.geom[0], c.geom[1]) and max(c.flex) >= 0:
+                    mujoco.mj_contactForce(m, d, i, wrench)
+                    total[k] += wrench[0]
+        held.append(total)
+
+    picker = Picker(scene, PickConfig(resettle=False))
+    picker.observer = pad_forces
+    result = picker.pick(crease_edge(scene), DOWN, ACROSS)
+    assert result.gn == 1
+    grip = m.actuator_forcerange[scene.robot.gripper_actuator, 1]  # 20 N
+    assert np.all(held[-1] >= 0.5 * grip), held[-1]
