@@ -32,8 +32,8 @@ import gymnasium as gym
 import numpy as np
 
 import towelsim
-from towelsim.outcome import gn_column
 from towelsim.stats import wilson
+from towelsim.tally import failure_counts, gn_counts
 
 DEFAULT_POLICIES = ("random", "highest_point", "convex_wrinkle")
 #: training piles are drawn from seeds this far from the evaluation seeds
@@ -68,8 +68,8 @@ def run_episodes(env: gym.Env, policy: Policy, seeds: list[int]) -> list[dict]:
 
 def summarize(name: str, records: list[dict]) -> dict:
     """Success rate and GN shares with Wilson 95 % intervals, failure counts, return."""
-    tries = len(records)
-    columns = collections.Counter(gn_column(r["gn"]) for r in records)
+    counts = gn_counts(records)
+    tries = counts.tries
     returns = collections.defaultdict(float)
     for r in records:
         returns[r["seed"]] += r["reward"]
@@ -77,9 +77,9 @@ def summarize(name: str, records: list[dict]) -> dict:
         "policy": name,
         "episodes": len(returns),
         "tries": tries,
-        "success": _interval(columns[1], tries),
-        "gn_shares": {str(g): _interval(columns[g], tries) for g in (0, 1, 2)},
-        "failures": dict(collections.Counter(r["failure"] for r in records)),
+        "success": _interval(counts.gn1, tries),
+        "gn_shares": {str(g): _interval(n, tries) for g, n in enumerate(counts.as_tuple())},
+        "failures": failure_counts(records),
         "mean_return": float(np.mean(list(returns.values()))) if returns else float("nan"),
         "wall_s_per_try": float(np.mean([r["wall_s"] for r in records])) if records else 0.0,
     }
