@@ -60,6 +60,7 @@ def test_pick_writes_one_json_line_per_try(tmp_path):
         assert (record["gn"] == 1) == (record["failure"] == "none")
     summary = json.loads((out / "pick.json").read_text())
     assert summary["tries"] == len(lines)
+    assert summary["physics"] == "fast"  # the default preset, as in every other command
 
 
 def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
     from towelsim.layouts import LAYOUTS
     from towelsim.planners import registry
     from towelsim.towels import TOWEL_KINDS
@@ -25,20 +26,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tries", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out/pick"))
+    parser.add_argument(
+        "--physics",
+        choices=presets.names(),
+        default=presets.DEFAULT_PRESET,
+        help=f"physics preset (default {presets.DEFAULT_PRESET})",
+    )
     parser.add_argument("--video", action="store_true", help="write tries.gif and try_K.png")
     parser.add_argument("--quiet", action="store_true")
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.scene import SceneConfig, make_pile
+    from towelsim.grasp import Picker
+    from towelsim.presets import get_preset
+    from towelsim.scene import make_pile
     from towelsim.trial import TrialRunner, run_tries
 
-    cfg = SceneConfig(
+    preset = get_preset(args.physics)
+    cfg = preset.scene_config(
         scene=args.scene, towel=args.towel, num_towels=args.towels, seed=args.seed, robot=True
     )
     cfg.validate()
     scene = make_pile(cfg, progress=not args.quiet)
-    runner = TrialRunner(scene, args.planner)
+    runner = TrialRunner(scene, args.planner, picker=Picker(scene, preset.pick_config()))
     camera = None
     if args.video:
         from towelsim.video import SideCamera
@@ -53,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
     summary = {
         "config": dataclasses.asdict(cfg),
         "planner": args.planner,
+        "physics": args.physics,
         "tries": len(records),
         "gn": {str(g): sum(min(r.gn, 2) == g for r in records) for g in (0, 1, 2)},
         "failures": {f: sum(r.failure == f for r in records) for f in {r.failure for r in records}},
