@@ -77,3 +77,14 @@ def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):
     camera.save_strip(tmp_path / "x.png", count=3)
     assert (tmp_path / "x.gif").stat().st_size > 0 and (tmp_path / "x.png").stat().st_size > 0
     camera.close()
+
+
+def test_scene_command_uses_the_chosen_physics_preset(tmp_path):
+    from towelsim.presets import get_preset
+
+    for preset in ("reference", "fast"):
+        out = tmp_path / preset
+        args = ["scene", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
+        assert main([*args, "--physics", preset, "--out", str(out), "--quiet"]) == 0
+        recorded = json.loads((out / "scene.json").read_text())["config"]["physics"]
+        assert recorded["tolerance"] == get_preset(preset).physics.tolerance

@@ -16,6 +16,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
     from towelsim.layouts import LAYOUTS
     from towelsim.towels import TOWEL_KINDS
 
@@ -26,14 +27,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--spacing", type=float, default=None, help="towel mesh spacing, m")
     parser.add_argument("--resolution", choices=("848x480", "640x480"), default="848x480")
     parser.add_argument("--no-noise", action="store_true", help="exact depth (ground truth)")
+    parser.add_argument(
+        "--physics",
+        choices=presets.names(),
+        default=presets.DEFAULT_PRESET,
+        help=f"physics preset of the drop and settle (default {presets.DEFAULT_PRESET})",
+    )
     parser.add_argument("--out", type=Path, default=Path("out/scene"))
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def config_from_args(args: argparse.Namespace):
-    from towelsim.scene import SceneConfig
+    from towelsim.presets import get_preset
 
-    cfg = SceneConfig(scene=args.scene, towel=args.towel, num_towels=args.towels, seed=args.seed)
+    preset = get_preset(args.physics)
+    cfg = preset.scene_config(
+        scene=args.scene, towel=args.towel, num_towels=args.towels, seed=args.seed
+    )
     if args.spacing is not None:
         cfg = dataclasses.replace(cfg, mesh_spacing=args.spacing)
     cfg.validate()
