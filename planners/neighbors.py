@@ -170,8 +170,9 @@ def _knn_kernel(points, k, cell, origin, max_radius):  # pragma: no cover - comp
             found = min(n, k)
             border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r1, cell, origin)
         if (found == k and sort_d[k - 1] < border * border) or border >= max_radius:
-            index[p, :found] = sort_i[:found]
-            dist2[p, :found] = sort_d[:found]
+            for t in range(found):  # element by element: a slice copy costs a view per point
+                index[p, t] = sort_i[t]
+                dist2[p, t] = sort_d[t]
         else:  # the windows may miss a neighbour: search ring by ring
             found = _ring_query(
                 points,
