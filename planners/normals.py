@@ -44,13 +44,11 @@ def estimate_normals(
         viewpoint: camera centre in the frame of ``points``.
         backend: ``"numba"`` or ``"open3d"``.
     """
-    if backend == "numba":
-        normals = _pca_normals(points, neighbors, num_neighbors - 1)
-    elif backend == "open3d":
-        normals = open3d_normals(points, num_neighbors)
-    else:
-        raise ConfigError(f"normal backend must be one of {BACKENDS}, got {backend!r}")
-    return orient_toward(points, normals, viewpoint)
+    if backend == "numba":  # oriented in the same pass, as orient_toward does
+        return _pca_normals(points, neighbors, num_neighbors - 1, np.asarray(viewpoint, float))
+    if backend == "open3d":
+        return orient_toward(points, open3d_normals(points, num_neighbors), viewpoint)
+    raise ConfigError(f"normal backend must be one of {BACKENDS}, got {backend!r}")
 
 
 def open3d_normals(points: np.ndarray, num_neighbors: int) -> np.ndarray:
@@ -70,7 +68,7 @@ def orient_toward(points: np.ndarray, normals: np.ndarray, viewpoint: np.ndarray
 
 
 @nb.njit(cache=True)
-def _pca_normals(points, neighbors, count):  # pragma: no cover - compiled
+def _pca_normals(points, neighbors, count, viewpoint):  # pragma: no cover - compiled
     m = points.shape[0]
     normals = np.empty((m, 3))
     for p in range(m):
@@ -99,9 +97,14 @@ def _pca_normals(points, neighbors, count):  # pragma: no cover - compiled
             a11 += dy * dy
             a12 += dy * dz
             a22 += dz * dz
-        normals[p, 0], normals[p, 1], normals[p, 2] = smallest_eigenvector(
-            a00, a01, a02, a11, a12, a22
+        x, y, z = smallest_eigenvector(a00, a01, a02, a11, a12, a22)
+        toward = (
+            x * (viewpoint[0] - points[p, 0])
+            + y * (viewpoint[1] - points[p, 1])
+            + z * (viewpoint[2] - points[p, 2])
         )
+        sign = -1.0 if toward < 0 else 1.0
+        normals[p, 0], normals[p, 1], normals[p, 2] = sign * x, sign * y, sign * z
     return normals
 
 
