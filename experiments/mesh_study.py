@@ -12,8 +12,8 @@ between the pads, the finger stop of 0.5 mm when the pads met through or past th
         --towels 3 --seeds 0 1 2 3 4 --tries 3 --out experiments/results/mesh_study
 
 One JSON line per try in ``DIR/tries.jsonl`` (appended and flushed; a rerun with the same
-DIR skips the piles already done) and ``DIR/summary.md``. Each pile is one process-free
-chain of tries; run several spacings at once with one process each (``--spacing``).
+DIR skips the piles already done) and ``DIR/summary.md``. The piles run one after another
+in this process; to use several cores, start one process per spacing with its own DIR.
 """
 
 from __future__ import annotations

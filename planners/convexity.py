@@ -399,7 +399,3 @@ def _listed(neighbors, farthest, p, q, d2, kg):  # pragma: no cover - compiled
         if neighbors[p, t] == q:
             return True
     return False
-    for t in range(kg):  # a tie with the farthest listed: look
-        if neighbors[p, t] == q:
-            return True
-    return False

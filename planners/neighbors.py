@@ -23,8 +23,8 @@ The search, per point:
    which stops on the same bound ring by ring.
 
 A top-down view of a pile puts about one point in a cell, so a query sorts some 25 of its 48
-window candidates: ~0.25 µs per point on one core (the ring search with an insertion into the
-top-k list, our first version, took ~0.7 µs).
+window candidates: ~0.4 µs per point on one core, 9-11 ms for a 22,000-point pile (the ring
+search with an insertion into the top-k list, our first version, took ~0.7 µs).
 """
 
 from __future__ import annotations
