@@ -256,11 +256,14 @@ def _column_grid(points, origin, cell, nx, ny, sign, layer_gap):  # pragma: no c
         first = 0
         for t in range(1, count + 1):
             if t == count or heights[t] - heights[t - 1] > layer_gap:
-                for a in range(3):
-                    acc = 0.0
-                    for u in range(first, t):
-                        acc += points[members[u], a]
-                    out[m, a] = acc / (t - first)
+                ax = ay = az = 0.0
+                for u in range(first, t):  # one pass, each axis summed in the same order
+                    q = members[u]
+                    ax += points[q, 0]
+                    ay += points[q, 1]
+                    az += points[q, 2]
+                size = t - first
+                out[m, 0], out[m, 1], out[m, 2] = ax / size, ay / size, az / size
                 cells[m] = c
                 m += 1
                 first = t
