@@ -249,6 +249,8 @@ def _pair_pass_kernel(
     cos_t, sin_t = math.cos(beta_thresh), math.sin(beta_thresh)
     kg = min(graph_neighbors, k)
     nb_ = min(n, k)
+    # the graph buffers as in _graph_kernel: returned from a helper, the float32 scratch and
+    # its uint32 view cost 2-10 % in the edge loop (measured), so they are set up here
     ends = np.empty(0 if narrow else m * kg, dtype=np.int64)
     packed = np.empty(m * kg, dtype=np.uint64)
     weight = np.empty(1, dtype=np.float32)
