@@ -44,9 +44,8 @@ def sweep(cloud, camera, roi, k_values=K_VALUES):
     for k in k_values:
         cfg = dataclasses.replace(base, k=k)
         labels = cw.segment(
-            len(analysis.frame.points),
+            analysis.frame.points,
             analysis.neighbors,
-            analysis.neighbor_dist2,
             analysis.normals,
             analysis.convex,
             analysis.concave,

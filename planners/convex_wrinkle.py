@@ -129,8 +129,7 @@ class WrinkleAnalysis:
 
     Attributes:
         frame: the preprocessed cloud (working frame).
-        neighbors: ``(M, K)`` kNN indices.
-        neighbor_dist2: ``(M, K)`` their squared distances.
+        neighbors: ``(M, K)`` kNN indices (:attr:`neighbor_dist2` gives their distances).
         normals: ``(M, 3)`` unit normals toward the camera.
         convex: ``(M, K)`` distinct convex connections.
         concave: ``(M, K)`` distinct concave connections.
@@ -142,13 +141,17 @@ class WrinkleAnalysis:
 
     frame: preprocess.Frame
     neighbors: np.ndarray
-    neighbor_dist2: np.ndarray
     normals: np.ndarray
     convex: np.ndarray
     concave: np.ndarray
     scores: np.ndarray
     labels: np.ndarray
     eligible: np.ndarray
+
+    @property
+    def neighbor_dist2(self) -> np.ndarray:
+        """``(M, K)`` squared distances of the kNN pairs (those of the search, to the bit)."""
+        return neighbors.pair_dist2(self.frame.points, self.neighbors)
 
     @property
     def convex_point(self) -> np.ndarray:
@@ -250,7 +253,7 @@ def analyze(
     if len(frame.points) == 0:
         return "empty_roi"
     with timer("knn"):
-        nbr, dist2 = neighbors.knn(
+        nbr = neighbors.knn_index(
             frame.points, cfg.neighbor_count, cfg.preprocess.voxel_size, cfg.max_neighbor_distance
         )
     with timer("normals"):
@@ -260,13 +263,11 @@ def analyze(
     with timer("convexity"):  # the criterion, the scores, the border and the graph's weights
         columns = max(cfg.score_neighbors, cfg.graph_neighbors)
         near = np.ascontiguousarray(nbr[:, :columns])
-        near_dist2 = np.ascontiguousarray(dist2[:, :columns])
         beta = math.radians(cfg.beta_thresh)
         convex, concave, scores, border, ends, packed = convexity.pair_pass(
             frame.points,
             nrm,
             near,
-            near_dist2,
             beta,
             cfg.score_neighbors,
             cfg.graph_neighbors,
@@ -278,18 +279,16 @@ def analyze(
             eligible = ~convexity.grow_border(border, near, cfg.score_neighbors)
     with timer("segment"):
         labels = segmentation.segment_packed(len(frame.points), ends, packed, cfg.k, cfg.min_size)
-    return WrinkleAnalysis(frame, near, near_dist2, nrm, convex, concave, scores, labels, eligible)
+    return WrinkleAnalysis(frame, near, nrm, convex, concave, scores, labels, eligible)
 
 
-def segment(
-    num_points, near, near_dist2, nrm, convex, concave, cfg: ConvexWrinkleConfig
-) -> np.ndarray:
+def segment(points, near, nrm, convex, concave, cfg: ConvexWrinkleConfig) -> np.ndarray:
     """Step 3: FH over the kNN graph weighted by Eq. (1) or (2) (from an analysis, e.g. with
     another ``k``; :func:`analyze` builds the same graph inside its pair pass)."""
     ends, packed = convexity.graph_packed(
-        near, near_dist2, nrm, convex, concave, cfg.graph_neighbors, cfg.equation
+        points, near, nrm, convex, concave, cfg.graph_neighbors, cfg.equation
     )
-    return segmentation.segment_packed(num_points, ends, packed, cfg.k, cfg.min_size)
+    return segmentation.segment_packed(len(points), ends, packed, cfg.k, cfg.min_size)
 
 
 def candidate_wrinkle(analysis: WrinkleAnalysis, candidate_min: int) -> Candidate | None:

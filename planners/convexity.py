@@ -203,7 +203,6 @@ def pair_pass(
     points: np.ndarray,
     normals: np.ndarray,
     neighbors: np.ndarray,
-    dist2: np.ndarray,
     beta_thresh: float,
     n: int,
     graph_neighbors: int,
@@ -222,7 +221,6 @@ def pair_pass(
         points,
         normals,
         neighbors,
-        dist2,
         beta_thresh,
         n,
         graph_neighbors,
@@ -239,7 +237,7 @@ def grow_border(border: np.ndarray, neighbors: np.ndarray, n: int) -> np.ndarray
 
 @nb.njit(cache=True)
 def _pair_pass_kernel(
-    points, normals, neighbors, dist2, beta_thresh, n, graph_neighbors, by_convex, ratio, narrow
+    points, normals, neighbors, beta_thresh, n, graph_neighbors, by_convex, ratio, narrow
 ):  # pragma: no cover - compiled
     m, k = neighbors.shape
     convex = np.zeros((m, k), dtype=np.bool_)
@@ -255,7 +253,7 @@ def _pair_pass_kernel(
     packed = np.empty(m * kg, dtype=np.uint64)
     weight = np.empty(1, dtype=np.float32)
     bits = weight.view(np.uint32)
-    farthest = _farthest(neighbors, dist2, kg)
+    farthest = _farthest(points, neighbors, kg)
     e = 0
     for p in range(m):
         px, py, pz = points[p, 0], points[p, 1], points[p, 2]
@@ -288,7 +286,8 @@ def _pair_pass_kernel(
                     if is_convex:
                         total += math.acos(min(max(dot, -1.0), 1.0))
             if t < kg:  # as in _graph_kernel, written out: a shared helper measured 4-10 % slower
-                repeat = (q < p) & _listed(neighbors, farthest, q, p, dist2[p, t], kg)
+                d2 = dx * dx + dy * dy + dz * dz  # the search's own sum, to the bit
+                repeat = (q < p) & _listed(neighbors, farthest, q, p, d2, kg)
                 distinct = convex[p, t] if by_convex else concave[p, t]
                 weight[0] = -dot if distinct else dot
                 key = segmentation.sortable_key32(bits[0])
@@ -304,8 +303,8 @@ def _pair_pass_kernel(
 
 
 def graph_edges(
+    points: np.ndarray,
     neighbors: np.ndarray,
-    dist2: np.ndarray,
     normals: np.ndarray,
     convex: np.ndarray,
     concave: np.ndarray,
@@ -315,12 +314,13 @@ def graph_edges(
     """The kNN graph (first ``graph_neighbors`` neighbours) and its weights by Eq. (1)/(2).
 
     The graph is undirected: a pair found from both ends appears once, in the order of the
-    first end's list (point by point, nearest first). ``dist2`` (the kNN squared distances)
-    makes "is p in q's list" an O(1) test except for exact ties.
+    first end's list (point by point, nearest first). The squared distance of a pair,
+    recomputed from ``points`` exactly as the kNN search computed it, makes "is p in q's
+    list" an O(1) test except for exact ties.
     Returns ``(edges (E, 2) int64, weights (E,) float32)``.
     """
     ends, packed = graph_packed(
-        neighbors, dist2, normals, convex, concave, graph_neighbors, equation
+        points, neighbors, normals, convex, concave, graph_neighbors, equation
     )
     weights = segmentation.packed_weights(packed)
     if len(ends) == 0:  # the narrow form: the nodes are in the packed values
@@ -330,8 +330,8 @@ def graph_edges(
 
 
 def graph_packed(
+    points: np.ndarray,
     neighbors: np.ndarray,
-    dist2: np.ndarray,
     normals: np.ndarray,
     convex: np.ndarray,
     concave: np.ndarray,
@@ -343,18 +343,21 @@ def graph_packed(
     ``segmentation.NARROW_NODES`` points, else in the wide form."""
     distinct = convex if equation == CONVEX_EQUATION else concave
     narrow = neighbors.shape[0] <= segmentation.NARROW_NODES
-    return _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors, narrow)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    return _graph_kernel(points, neighbors, normals, distinct, graph_neighbors, narrow)
 
 
 @nb.njit(cache=True)
-def _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors, narrow):  # pragma: no cover
+def _graph_kernel(
+    points, neighbors, normals, distinct, graph_neighbors, narrow
+):  # pragma: no cover
     m = neighbors.shape[0]
     kg = min(graph_neighbors, neighbors.shape[1])
     ends = np.empty(0 if narrow else m * kg, dtype=np.int64)
     packed = np.empty(m * kg, dtype=np.uint64)
     weight = np.empty(1, dtype=np.float32)
     bits = weight.view(np.uint32)
-    farthest = _farthest(neighbors, dist2, kg)
+    farthest = _farthest(points, neighbors, kg)
     e = 0
     for p in range(m):
         for t in range(kg):
@@ -363,7 +366,7 @@ def _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors, narrow):
                 break
             # a pair listed from both ends was added from q's list: written, then overwritten
             # (no branch: q < p is a coin toss)
-            repeat = (q < p) & _listed(neighbors, farthest, q, p, dist2[p, t], kg)
+            repeat = (q < p) & _listed(neighbors, farthest, q, p, _dist2(points, p, q), kg)
             dot = normals[p, 0] * normals[q, 0] + normals[p, 1] * normals[q, 1]
             dot += normals[p, 2] * normals[q, 2]
             weight[0] = -dot if distinct[p, t] else dot
@@ -377,15 +380,27 @@ def _graph_kernel(neighbors, dist2, normals, distinct, graph_neighbors, narrow):
     return ends[: 0 if narrow else e], packed[:e]
 
 
+@nb.njit(cache=True, inline="always")
+def _dist2(points, p, q):  # pragma: no cover - compiled
+    """``|p_p - p_q|^2`` summed as the kNN search sums it (so equal to its distances)."""
+    dx, dy, dz = (
+        points[p, 0] - points[q, 0],
+        points[p, 1] - points[q, 1],
+        points[p, 2] - points[q, 2],
+    )
+    return dx * dx + dy * dy + dz * dz
+
+
 @nb.njit(cache=True)
-def _farthest(neighbors, dist2, kg):  # pragma: no cover - compiled
+def _farthest(points, neighbors, kg):  # pragma: no cover - compiled
     """Squared distance of each point's last listed neighbour among the first ``kg``
     (``-1`` for a point with none)."""
     out = np.full(neighbors.shape[0], -1.0)
     for p in range(neighbors.shape[0]):
         for t in range(kg - 1, -1, -1):
-            if neighbors[p, t] >= 0:
-                out[p] = dist2[p, t]
+            q = neighbors[p, t]
+            if q >= 0:
+                out[p] = _dist2(points, p, q)
                 break
     return out
 

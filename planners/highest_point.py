@@ -110,7 +110,7 @@ def smoothed_heights(frame: preprocess.Frame, cfg: HighestPointConfig) -> np.nda
     heights = frame.points @ frame.up
     if cfg.neighbors == 0:
         return heights
-    nbr, _ = neighbors.knn(
+    nbr = neighbors.knn_index(
         frame.points, cfg.neighbors, cfg.preprocess.voxel_size, cfg.max_neighbor_distance
     )
     return _means(heights, np.arange(len(heights)), nbr)

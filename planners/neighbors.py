@@ -49,19 +49,55 @@ def knn(
     """The ``k`` nearest other points of every point, nearest first (ties: smaller index).
 
     Returns:
-        ``(index, dist2)``, both ``(M, k)``: neighbour indices (``-1`` where fewer than ``k``
-        points lie within ``max_radius``) and squared distances (``inf`` there).
+        ``(index, dist2)``, both ``(M, k)``: int32 neighbour indices (``-1`` where fewer than
+        ``k`` points lie within ``max_radius``) and float64 squared distances (``inf`` there),
+        equal to :func:`pair_dist2` of the indices.
     """
+    return _knn(points, k, cell, max_radius, True)
+
+
+def knn_index(points: np.ndarray, k: int, cell: float, max_radius: float) -> np.ndarray:
+    """The indices of :func:`knn` alone (the planner's hot path: it needs no distance that
+    it does not recompute exactly, and 3.5 MB fewer written for a pile)."""
+    return _knn(points, k, cell, max_radius, False)[0]
+
+
+def pair_dist2(points: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Squared distances ``|p_q - p_p|^2`` of the pairs ``(p, index[p, t])`` (``inf`` for
+    ``-1``), computed as the search computes them, so bit-identical to :func:`knn`'s."""
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    return _pair_dist2(points, np.ascontiguousarray(index))
+
+
+def _knn(points, k, cell, max_radius, with_dist2):
     m = len(points)
     if m == 0 or k == 0:
-        return np.full((m, k), -1, dtype=np.int64), np.full((m, k), np.inf)
+        return np.full((m, k), -1, dtype=np.int32), np.full((m, k), np.inf)
     points = np.ascontiguousarray(points, dtype=np.float64)
     lo, hi = _xy_bounds(points)
     extent = hi - lo
     cells = (extent[0] / cell + 1) * (extent[1] / cell + 1)
     if cells > MAX_GRID_CELLS:
         cell *= math.sqrt(cells / MAX_GRID_CELLS)
-    return _knn_kernel(points, k, cell, lo, max_radius)
+    return _knn_kernel(points, k, cell, lo, max_radius, with_dist2)
+
+
+@nb.njit(cache=True)
+def _pair_dist2(points, index):  # pragma: no cover - compiled
+    out = np.empty(index.shape)
+    for p in range(index.shape[0]):
+        for t in range(index.shape[1]):
+            q = index[p, t]
+            if q < 0:
+                out[p, t] = np.inf
+                continue
+            dx, dy, dz = (
+                points[q, 0] - points[p, 0],
+                points[q, 1] - points[p, 1],
+                points[q, 2] - points[p, 2],
+            )
+            out[p, t] = dx * dx + dy * dy + dz * dz
+    return out
 
 
 @nb.njit(cache=True)
@@ -137,11 +173,15 @@ def _max_ring(cell, max_radius):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
-def _knn_kernel(points, k, cell, origin, max_radius):  # pragma: no cover - compiled
+def _knn_kernel(points, k, cell, origin, max_radius, with_dist2):  # pragma: no cover
     m = points.shape[0]
     start, members, ci, cj, nx, ny = _grid(points, cell, origin)
-    index = np.full((m, k), -1, dtype=np.int64)
-    dist2 = np.full((m, k), np.inf)
+    # every row is written in full below: pre-filling them is a pass over 3.5 MB (a pile)
+    # that the rest of the planner pays for in evicted cache
+    index = np.empty((m, k), dtype=np.int32)
+    dist2 = np.empty((m if with_dist2 else 0, k))
+    ring_i = np.empty(k, dtype=np.int64)
+    ring_d = np.empty(k)
     max_r2 = max_radius * max_radius
     r0 = min(np.int64(math.ceil((math.sqrt(k + 1) + 1) / 2)), _max_ring(cell, max_radius))
     occupancy = 1
@@ -169,11 +209,8 @@ def _knn_kernel(points, k, cell, origin, max_radius):  # pragma: no cover - comp
             _bucket_sort(near_d, near_i, n, max_r2, sort_d, sort_i, buckets, counts)
             found = min(n, k)
             border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r1, cell, origin)
-        if (found == k and sort_d[k - 1] < border * border) or border >= max_radius:
-            for t in range(found):  # element by element: a slice copy costs a view per point
-                index[p, t] = sort_i[t]
-                dist2[p, t] = sort_d[t]
-        else:  # the windows may miss a neighbour: search ring by ring
+        if not ((found == k and sort_d[k - 1] < border * border) or border >= max_radius):
+            # the windows may miss a neighbour: search ring by ring
             found = _ring_query(
                 points,
                 p,
@@ -187,10 +224,20 @@ def _knn_kernel(points, k, cell, origin, max_radius):  # pragma: no cover - comp
                 cj,
                 nx,
                 ny,
-                index[p],
-                dist2[p],
+                ring_i,
+                ring_d,
             )
-        tau = dist2[p, k - 1] * _TAU_GROWTH if found == k else max_r2
+            for t in range(found):
+                sort_i[t] = ring_i[t]
+                sort_d[t] = ring_d[t]
+        for t in range(found):  # element by element: a slice copy costs a view per point
+            index[p, t] = sort_i[t]
+        for t in range(found, k):  # fewer than k within max_radius
+            index[p, t] = -1
+        if with_dist2:
+            for t in range(k):
+                dist2[p, t] = sort_d[t] if t < found else np.inf
+        tau = sort_d[k - 1] * _TAU_GROWTH if found == k else max_r2
     return index, dist2
 
 
@@ -271,7 +318,7 @@ def knn_of(
     points = np.ascontiguousarray(points, dtype=np.float64)
     queries = np.ascontiguousarray(queries, dtype=np.int64)
     if len(points) == 0 or k == 0:
-        return np.full((len(queries), k), -1, dtype=np.int64), np.full((len(queries), k), np.inf)
+        return np.full((len(queries), k), -1, dtype=np.int32), np.full((len(queries), k), np.inf)
     lo, hi = _xy_bounds(points)
     extent = hi - lo
     cells = (extent[0] / cell + 1) * (extent[1] / cell + 1)
@@ -283,7 +330,7 @@ def knn_of(
 @nb.njit(cache=True)
 def _query_kernel(points, queries, k, cell, origin, max_radius):  # pragma: no cover - compiled
     start, members, ci, cj, nx, ny = _grid(points, cell, origin)
-    index = np.full((queries.shape[0], k), -1, dtype=np.int64)
+    index = np.full((queries.shape[0], k), -1, dtype=np.int32)
     dist2 = np.full((queries.shape[0], k), np.inf)
     for u in range(queries.shape[0]):
         _ring_query(

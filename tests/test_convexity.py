@@ -131,13 +131,13 @@ def test_the_pair_pass_equals_the_three_separate_kernels(size):
     keep = rng.random(len(xy)) > 0.05  # holes: border points and short neighbour lists
     z = 0.01 * np.sin(xy[keep, 0] / 0.01) + rng.normal(0, 5e-4, keep.sum())
     points = np.column_stack([xy[keep], z])
-    nbr, d2 = neighbors.knn(points, 20, 0.003, 0.006)
+    nbr = neighbors.knn_index(points, 20, 0.003, 0.006)
     nrm = normals.estimate_normals(points, nbr, 20, np.array([0.0, 0.0, 1.0]))
     beta = np.radians(15.0)
     for equation in (1, 2):
-        fused = convexity.pair_pass(points, nrm, nbr, d2, beta, 20, 20, equation, 0.35)
+        fused = convexity.pair_pass(points, nrm, nbr, beta, 20, 20, equation, 0.35)
         convex, concave, scores = convexity.neighborhood_convexity(points, nrm, nbr, beta, 20)
-        ends, packed = convexity.graph_packed(nbr, d2, nrm, convex, concave, 20, equation)
+        ends, packed = convexity.graph_packed(points, nbr, nrm, convex, concave, 20, equation)
         border = convexity.border_points(points, nbr, 20, 0.35)
         expected = (convex, concave, scores, ends, packed)
         for a, b in zip(fused[:3] + fused[4:], expected, strict=True):

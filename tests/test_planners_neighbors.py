@@ -43,6 +43,9 @@ def test_knn_matches_brute_force(snap):
         ref_index, ref_dist2 = brute_knn(points, k, radius)
         assert np.array_equal(index, ref_index)
         assert np.array_equal(dist2, ref_dist2)
+        # the planner's path: indices alone, distances recomputed to the bit
+        assert np.array_equal(neighbors.knn_index(points, k, cell, radius), index)
+        assert np.array_equal(neighbors.pair_dist2(points, index), dist2)
 
 
 def pile_frame(noise=True):
@@ -130,10 +133,10 @@ def test_graph_edges_are_the_undirected_knn_pairs_weighted_by_eq2():
     xy = np.stack(np.meshgrid(np.arange(20), np.arange(15)), axis=-1).reshape(-1, 2) * 0.003
     ridge = 0.01 * np.exp(-(((xy[:, 0] - 0.03) / 0.008) ** 2))
     points = np.column_stack([xy, ridge + rng.normal(0, 3e-4, len(xy))])
-    nbr, d2 = neighbors.knn(points, 8, 0.003, 0.02)
+    nbr = neighbors.knn_index(points, 8, 0.003, 0.02)
     nrm = normals.estimate_normals(points, nbr, 8, np.array([0.03, 0.02, 1.0]))
     convex, concave, _ = convexity.neighborhood_convexity(points, nrm, nbr, np.radians(15), 8)
-    edges, weights = convexity.graph_edges(nbr, d2, nrm, convex, concave, 8)
+    edges, weights = convexity.graph_edges(points, nbr, nrm, convex, concave, 8)
     pairs = {tuple(sorted(e)) for e in edges.tolist()}
     listed = {tuple(sorted((p, int(q)))) for p in range(len(points)) for q in nbr[p] if q >= 0}
     assert len(pairs) == len(edges) and pairs == listed
