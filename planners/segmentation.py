@@ -77,7 +77,7 @@ def segment_trusted(
 def segment_packed(
     num_nodes: int, ends: np.ndarray, packed: np.ndarray, k: float, min_size: int
 ) -> np.ndarray:
-    """FH on a graph given as sortable keys of float32 weights, ``packed`` (sorted in place).
+    """FH on a graph given as sortable keys of float32 weights, ``packed`` (overwritten).
 
     The weight of an edge is the float32 whose sortable key is the high 32 bits of its packed
     value. Sorting the packed values by those bits (a stable LSD radix sort) is then the
@@ -92,8 +92,7 @@ def segment_packed(
       (int64) holds its nodes: one more load per edge, from anywhere in ``ends``; about
       twice as slow in the merge loop.
     """
-    _radix_sort_high32(packed)
-    return _segment_sorted(num_nodes, ends, packed, k, min_size)
+    return _segment_sorted(num_nodes, ends, _radix_sorted_high32(packed), k, min_size)
 
 
 def packed_keys(weights: np.ndarray) -> np.ndarray:
@@ -172,13 +171,14 @@ def _packed_keys(bits):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
-def _radix_sort_high32(values):  # pragma: no cover - compiled
-    """Sort uint64 ``values`` in place by their high 32 bits, stably (LSD, 3 passes of 11
-    bits; all histograms in one read; a pass where every value has the same digit is
-    skipped)."""
+def _radix_sorted_high32(values):  # pragma: no cover - compiled
+    """uint64 ``values`` sorted by their high 32 bits, stably (LSD, 3 passes of 11 bits; all
+    histograms in one read; a pass where every value has the same digit is skipped). The
+    result is ``values`` itself or its scratch array, whichever the last pass wrote (not
+    copying it back saves a pass over 1.9 MB for a pile); ``values`` is overwritten."""
     n = values.shape[0]
     if n < 2:
-        return
+        return values
     counts = np.zeros((3, _DIGITS + 1), dtype=np.int64)
     mask = np.uint64(_DIGITS - 1)
     for i in range(n):
@@ -187,7 +187,6 @@ def _radix_sort_high32(values):  # pragma: no cover - compiled
             counts[p, ((v >> np.uint64(p * _DIGIT_BITS)) & mask) + 1] += 1
     scratch = np.empty(n, dtype=np.uint64)
     src, dst = values, scratch
-    swaps = 0
     for p in range(3):
         shift = np.uint64(32 + p * _DIGIT_BITS)
         digit0 = (src[0] >> shift) & mask
@@ -202,9 +201,7 @@ def _radix_sort_high32(values):  # pragma: no cover - compiled
             dst[offsets[d]] = v
             offsets[d] += 1
         src, dst = dst, src
-        swaps += 1
-    if swaps % 2:
-        values[:] = src
+    return src
 
 
 @nb.njit(cache=True)
@@ -244,8 +241,7 @@ def stable_argsort(values: np.ndarray) -> np.ndarray:
     """
     values = np.ascontiguousarray(values)
     if values.dtype == np.float32:
-        packed = packed_keys(values)
-        _radix_sort_high32(packed)
+        packed = _radix_sorted_high32(packed_keys(values))
         return (packed & np.uint64(0xFFFFFFFF)).astype(np.int64)
     bits = np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
     return _radix_argsort(_sortable_keys64(bits), 6)
