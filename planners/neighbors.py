@@ -17,14 +17,19 @@ The search, per point:
    there) and the nearly sorted result is finished by insertion sort, which is exact.
 3. **Proof.** Any point outside the window is farther horizontally than the window's border
    from the query; if the k-th distance found is below it, the k found are the k nearest.
-   Otherwise (a point near a hole or the outline, 4-8 % of a pile) the query is redone with
-   a window one cell larger, which proves nearly all of them (906 of 910 on a synthetic
-   848x480 pile, 1671 of 1698 at 640x480), and only then by the plain ring-by-ring search,
-   which stops on the same bound ring by ring.
+   Otherwise (a point near a hole or the outline, 4-8 % of a pile) the window grows by one
+   cell: the points of the new ring of cells are inserted into the k found (the k nearest of
+   the window, so the k nearest of the larger window result), which proves nearly all of them
+   (906 of 910 on a synthetic 848x480 pile, 1671 of 1698 at 640x480). The rest are redone by
+   the plain ring-by-ring search, which stops on the same bound ring by ring.
 
 A top-down view of a pile puts about one point in a cell, so a query sorts some 25 of its 48
-window candidates: ~0.4 µs per point on one core, 9-11 ms for a 22,000-point pile (the ring
-search with an insertion into the top-k list, our first version, took ~0.7 µs).
+window candidates: ~0.4 µs per point on one core, 8.5-9.5 ms for a 22,000-point pile (the
+ring search with an insertion into the top-k list, our first version, took ~0.7 µs).
+
+The planner takes the indices alone (:func:`knn_index`, int32): every distance it needs it
+recomputes from the points as the search computed it (:func:`pair_dist2`), which costs less
+than writing and reading back a distance matrix as large as the index.
 """
 
 from __future__ import annotations
@@ -188,7 +193,7 @@ def _knn_kernel(points, k, cell, origin, max_radius, with_dist2):  # pragma: no 
     for c in range(nx * ny):
         occupancy = max(occupancy, start[c + 1] - start[c])
     r1 = min(r0 + 1, _max_ring(cell, max_radius))  # the fallback window
-    cap = occupancy * (2 * r1 + 1) ** 2
+    cap = max(occupancy * (2 * r1 + 1) ** 2, k)  # the k found are copied back into sort_*
     near_d, near_i = np.empty(cap), np.empty(cap, dtype=np.int64)
     sort_d, sort_i = np.empty(cap), np.empty(cap, dtype=np.int64)
     buckets = np.empty(cap, dtype=np.int64)
@@ -204,29 +209,34 @@ def _knn_kernel(points, k, cell, origin, max_radius, with_dist2):  # pragma: no 
         found = min(n, k)
         border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r0, cell, origin)
         if not ((found == k and sort_d[k - 1] < border * border) or border >= max_radius):
-            # near a hole or the outline: a window one cell larger, every candidate
-            n = _gather(points, p, r1, max_r2, start, members, ci, cj, nx, ny, near_d, near_i)
-            _bucket_sort(near_d, near_i, n, max_r2, sort_d, sort_i, buckets, counts)
-            found = min(n, k)
-            border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r1, cell, origin)
-        if not ((found == k and sort_d[k - 1] < border * border) or border >= max_radius):
-            # the windows may miss a neighbour: search ring by ring
-            found = _ring_query(
-                points,
-                p,
-                k,
-                cell,
-                origin,
-                max_radius,
-                start,
-                members,
-                ci,
-                cj,
-                nx,
-                ny,
-                ring_i,
-                ring_d,
-            )
+            # near a hole or the outline: the k nearest of the window, merged with the ring
+            # of cells one farther out (the k nearest of the larger window)
+            for t in range(found):
+                ring_i[t] = sort_i[t]
+                ring_d[t] = sort_d[t]
+            if r1 > r0:
+                found = _add_ring(
+                    points, p, r1, k, max_r2, start, members, ci, cj, nx, ny, ring_i, ring_d, found
+                )
+                border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r1, cell, origin)
+            if not ((found == k and ring_d[k - 1] < border * border) or border >= max_radius):
+                # the windows may miss a neighbour: search ring by ring
+                found = _ring_query(
+                    points,
+                    p,
+                    k,
+                    cell,
+                    origin,
+                    max_radius,
+                    start,
+                    members,
+                    ci,
+                    cj,
+                    nx,
+                    ny,
+                    ring_i,
+                    ring_d,
+                )
             for t in range(found):
                 sort_i[t] = ring_i[t]
                 sort_d[t] = ring_d[t]
@@ -256,6 +266,34 @@ def _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, out_d, out_i):  #
             out_d[n], out_i[n] = d, q
             n += (d <= t2) & (q != p)
     return n
+
+
+@nb.njit(cache=True)
+def _add_ring(
+    points, p, r, k, max_r2, start, members, ci, cj, nx, ny, best_i, best_d, count
+):  # pragma: no cover - compiled
+    """Insert the points of the cells at Chebyshev distance ``r`` from ``p``'s cell (within
+    ``max_r2``) into the sorted top-k lists holding ``count`` entries; returns the count."""
+    px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+    i0, j0 = ci[p], cj[p]
+    i_lo, i_hi = max(i0 - r, 0), min(i0 + r, nx - 1)
+    for j in range(max(j0 - r, 0), min(j0 + r, ny - 1) + 1):
+        row = j * nx
+        whole = j == j0 - r or j == j0 + r
+        for side in range(1 if whole else 2):
+            if whole:
+                a, b = i_lo, i_hi
+            else:
+                a = b = i0 - r if side == 0 else i0 + r
+                if a < 0 or a >= nx:
+                    continue
+            for s in range(start[row + a], start[row + b + 1]):
+                q = members[s]
+                dx, dy, dz = points[q, 0] - px, points[q, 1] - py, points[q, 2] - pz
+                d = dx * dx + dy * dy + dz * dz
+                if d <= max_r2:
+                    count = _insert(best_i, best_d, count, k, q, d)
+    return count
 
 
 @nb.njit(cache=True)
