@@ -136,6 +136,21 @@ def test_deep_towels_are_frozen_for_the_try_and_thawed_after():
     np.testing.assert_array_equal(scene.model.flex_contype, contype)
 
 
+def test_resettle_frozen_thaws_the_deep_towels_after_the_resettle_where_they_were():
+    scene = table_scene(2)
+    lay_folded(scene, [0, 1])
+    qpos = np.concatenate([scene.towels[i].qpos.ravel() for i in (0, 1)])
+    before = scene.data.qpos[qpos].copy()
+    cfg = PickConfig(freeze_depth=0.0, resettle_frozen=True)  # both lie below the grasp
+    frozen_at = {}
+    picker = Picker(scene, cfg)
+    picker.observer = lambda phase: frozen_at.setdefault(phase, list(scene.frozen))
+    result = picker.pick(crease_apex(scene) + np.array([0.0, 0.0, 0.05]), DOWN, ACROSS)
+    assert result.gn == 0 and "resettle" in result.phase_wall_s
+    assert frozen_at["resettle"] == [0, 1] and scene.frozen == []
+    np.testing.assert_array_equal(scene.data.qpos[qpos], before)  # pinned through it all
+
+
 @pytest.mark.xfail(
     strict=True,
     reason="mass-scaled soft contact: a 0.2 g towel vertex cannot push back on the pads, so a "

@@ -68,6 +68,10 @@ class PickConfig:
         freeze_min_share: ... but only if at least this share of the pile's towels would be
             frozen: a frozen towel's neighbours keep CG from converging (it then runs all its
             iterations), so freezing a few towels costs more than it saves (BENCHMARKS.md).
+        resettle_frozen: keep the frozen towels frozen through the re-settle too, and thaw
+            them once the pile above is at rest. They were pinned at rest through the try,
+            so only the towels above have anything to settle; ``False`` thaws them first
+            and re-settles the whole pile awake.
     """
 
     pre_grasp_height: float = 0.10
@@ -84,6 +88,7 @@ class PickConfig:
     empty_lift_window: float | None = None
     freeze_depth: float | None = None
     freeze_min_share: float = 0.5
+    resettle_frozen: bool = False
 
 
 @dataclasses.dataclass
@@ -146,10 +151,13 @@ class Picker:
             else:
                 self._timed(walls, "hold", self._run, self.cfg.gn.hold_time)
                 lifted = self._lifted()
-            self.scene.unfreeze()
+            if not self.cfg.resettle_frozen:
+                self.scene.unfreeze()
             self._timed(walls, "carry", self._carry, lifted)
             if self.cfg.resettle:
                 self._timed(walls, "resettle", self.scene.settle)
+            if self.scene.frozen:  # still frozen: resettle_frozen
+                self.scene.unfreeze()
         except SimulationUnstableError as err:
             # Reported and counted, never hidden: the scene goes back to its state before
             # the try, so the next try starts from a sound pile.
