@@ -13,8 +13,10 @@ from pathlib import Path
 
 from towelsim.errors import ConfigError
 
-#: D435 depth resolutions the sensor model supports (``towelsim.sensor.RESOLUTIONS``)
-SENSOR_RESOLUTIONS = ((848, 480), (640, 480))
+#: D435 depth resolutions the sensor model supports (the keys of
+#: ``towelsim.sensor.RESOLUTIONS``, repeated so that a config imports no MuJoCo; a test
+#: keeps the two equal)
+SENSOR_RESOLUTIONS = ((1280, 720), (848, 480), (640, 480), (640, 360), (480, 270), (424, 240))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,7 +28,7 @@ class TowelPickConfig:
         towel: towel kind ("towel" = white towel, "square_towel" = white square towel).
         num_towels: towels dropped into the pile at every reset.
         preset: physics preset name (``towelsim.presets``); ``None`` = the default preset.
-        resolution: D435 depth mode, (848, 480) or (640, 480).
+        resolution: D435 depth mode, one of :data:`SENSOR_RESOLUTIONS` (848 x 480 default).
         decimation: the observed depth is the D435 frame decimated by this factor (median
             of the valid pixels of each block, like librealsense's decimation filter); 1, 2,
             4 or 8, dividing both image sides. The cheap way to a small observation: the

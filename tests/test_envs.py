@@ -52,7 +52,7 @@ def test_unknown_argument_is_a_config_error():
     with pytest.raises(ConfigError, match="unknown TowelPickEnv argument"):
         gym.make(ENV_IDS[0], towels=3)
     with pytest.raises(ConfigError, match="resolution"):
-        gym.make(ENV_IDS[0], resolution=(424, 240))
+        gym.make(ENV_IDS[0], resolution=(320, 240))
 
 
 # -- the contract, over every registered id ----------------------------------------------------

@@ -26,6 +26,24 @@ def test_d435_intrinsics_match_the_datasheet_fov():
     assert 2 * np.degrees(np.arctan(240 / k.fy)) == pytest.approx(58.0)
     k640 = D435Config(width=640, height=480).intrinsics()
     assert k640.fx == k640.fy == pytest.approx(k.fy)
+    for width, height in [(1280, 720), (640, 360), (424, 240)]:  # the 16:9 modes: 87 x 58
+        k169 = D435Config(width=width, height=height).intrinsics()
+        assert 2 * np.degrees(np.arctan(width / 2 / k169.fx)) == pytest.approx(87.0)
+        assert 2 * np.degrees(np.arctan(height / 2 / k169.fy)) == pytest.approx(58.0)
+
+
+def test_the_env_config_lists_the_sensor_modes():
+    from towelsim.envs.config import SENSOR_RESOLUTIONS
+
+    from towelsim.sensor import RESOLUTIONS
+
+    assert set(SENSOR_RESOLUTIONS) == set(RESOLUTIONS)
+
+
+def test_a_720p_capture_sees_the_table_at_its_depth(empty_table):
+    frame = D435(empty_table.model, D435Config(1280, 720, noise=None)).capture(empty_table.data)
+    assert frame.depth.shape == (720, 1280)
+    np.testing.assert_allclose(frame.depth[320:400, 560:720], 0.80, atol=1e-3)
 
 
 def test_deprojection_round_trips_a_known_plane(empty_table):
@@ -124,7 +142,7 @@ def test_a_camera_facing_nothing_raises(empty_table):
         mujoco.mj_forward(model, empty_table.data)
 
 
-@pytest.mark.parametrize("size", [(0, 480), (848, 0), (1280, 720)])
+@pytest.mark.parametrize("size", [(0, 480), (848, 0), (1280, 800)])
 def test_bad_resolution_raises(size):
     with pytest.raises(SensorError):
         D435Config(width=size[0], height=size[1]).intrinsics()

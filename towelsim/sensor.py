@@ -1,9 +1,10 @@
 """A simulated Intel RealSense D435: depth rendering, stereo noise, deprojection, ROI.
 
 Intrinsics (datasheet, Intel RealSense D400 series, rev. 2023): the depth field of view is
-87° × 58° at 848 × 480, giving ``fx = 424 / tan 43.5° ≈ 446.8`` px and
-``fy = 240 / tan 29° ≈ 433.0`` px. At 640 × 480 the D435 crops its imager horizontally; we
-keep square pixels at the same vertical focal length (``fx = fy ≈ 433`` px, 73° × 58°).
+87° × 58° in the 16:9 depth modes (1280 × 720, 848 × 480, 640 × 360, 480 × 270, 424 × 240),
+giving at 848 × 480 ``fx = 424 / tan 43.5° ≈ 446.8`` px and ``fy = 240 / tan 29° ≈ 433.0``
+px. At 640 × 480 the D435 crops its imager horizontally; we keep square pixels at the same
+vertical focal length (``fx = fy ≈ 433`` px, 73° × 58°).
 Range: min-Z ≈ 0.28 m at 848 × 480; we report no depth beyond 3 m (the datasheet's ideal
 range is 0.3–3 m). Both are :class:`D435Config` fields.
 
@@ -46,7 +47,16 @@ from towelsim.planners.base import CameraPose, Intrinsics
 CAMERA_NAME = "d435"
 #: rotation from a MuJoCo camera frame (x right, y up, looking -z) to OpenCV's
 MJ_TO_CV = np.diag([1.0, -1.0, -1.0])
-RESOLUTIONS = {(848, 480): (87.0, 58.0), (640, 480): (None, 58.0)}
+#: depth modes (width, height) -> (horizontal, vertical) field of view in degrees; ``None``:
+#: square pixels at the vertical focal length (the 4:3 mode crops the imager)
+RESOLUTIONS = {
+    (1280, 720): (87.0, 58.0),
+    (848, 480): (87.0, 58.0),
+    (640, 480): (None, 58.0),
+    (640, 360): (87.0, 58.0),
+    (480, 270): (87.0, 58.0),
+    (424, 240): (87.0, 58.0),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,7 +79,7 @@ class D435Config:
     """Resolution and range of the simulated D435.
 
     Attributes:
-        width, height: 848 × 480 (default) or 640 × 480.
+        width, height: a D435 depth mode (:data:`RESOLUTIONS`), 848 × 480 by default.
         min_range, max_range: depth outside [min, max] metres is reported invalid (0).
         noise: the noise model, or ``None`` for exact depth.
     """

@@ -18,6 +18,7 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from towelsim import presets
     from towelsim.layouts import LAYOUTS
+    from towelsim.sensor import RESOLUTIONS
     from towelsim.towels import TOWEL_KINDS
 
     parser.add_argument("--scene", choices=sorted(LAYOUTS), default="basket")
@@ -25,7 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--towels", type=int, default=5, help="number of towels (default 5)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--spacing", type=float, default=None, help="towel mesh spacing, m")
-    parser.add_argument("--resolution", choices=("848x480", "640x480"), default="848x480")
+    parser.add_argument(
+        "--resolution",
+        choices=[f"{w}x{h}" for w, h in RESOLUTIONS],
+        default="848x480",
+        help="D435 depth mode",
+    )
     parser.add_argument("--no-noise", action="store_true", help="exact depth (ground truth)")
     parser.add_argument(
         "--physics",
