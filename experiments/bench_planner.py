@@ -8,6 +8,7 @@ one core, numba to one thread and OpenMP (Open3D) to one thread. The first call 
 statistics. Prints median and p95 per step, in ms.
 
     towelsim bench planner --repeats 50
+    towelsim bench planner --resolution 1280x720
     towelsim bench planner --cloud pile_000.ply --roi -0.25 -0.2 0.5 0.25 0.2 1.0
 """
 
@@ -34,6 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--normals", choices=("numba", "open3d"), default="numba")
     parser.add_argument("--roi", type=float, nargs=6, default=None, help="ROI for --cloud files")
     parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic pile")
+    parser.add_argument(
+        "--resolution",
+        nargs="+",
+        default=[f"{w}x{h}" for w, h in RESOLUTIONS],
+        help="frames of the synthetic pile, WxH (default: 848x480 640x480)",
+    )
 
 
 def pin_one_core() -> int:
@@ -63,11 +70,22 @@ def frames(args: argparse.Namespace):
     surface = synthetic.random_pile(np.random.default_rng(args.seed), PILE_EXTENT)
     hx, hy = PILE_EXTENT[0] / 2, PILE_EXTENT[1] / 2
     roi = RoiConfig((-hx, -hy, -0.05), (hx, hy, 0.5))
-    for width, height in RESOLUTIONS:
+    for width, height in (_resolution(text) for text in args.resolution):
         frame = synthetic.render(
             surface, CAMERA_HEIGHT, Intrinsics.d435(width, height), np.random.default_rng(1), True
         )
         yield f"pile {width}x{height}", frame.cloud, frame.camera, roi
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        msg = f"bench planner: --resolution takes WxH, e.g. 848x480, got {text!r}"
+        raise SystemExit(msg) from None
+    if width < 1 or height < 1:
+        raise SystemExit(f"bench planner: --resolution must be positive, got {text!r}")
+    return width, height
 
 
 def time_planner(
