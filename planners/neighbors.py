@@ -19,9 +19,9 @@ The search, per point:
    from the query; if the k-th distance found is below it, the k found are the k nearest.
    Otherwise (a point near a hole or the outline, 4-8 % of a pile) the window grows by one
    cell: the points of the new ring of cells are inserted into the k found (the k nearest of
-   the window, so the k nearest of the larger window result), which proves nearly all of them
-   (906 of 910 on a synthetic 848x480 pile, 1671 of 1698 at 640x480). The rest are redone by
-   the plain ring-by-ring search, which stops on the same bound ring by ring.
+   the window and the ring are the k nearest of the larger window), which proves nearly all
+   of them (906 of 910 on a synthetic 848x480 pile, 1671 of 1698 at 640x480). The rest are
+   redone by the plain ring-by-ring search, which stops on the same bound ring by ring.
 
 A top-down view of a pile puts about one point in a cell, so a query sorts some 25 of its 48
 window candidates: ~0.4 µs per point on one core, 8.5-9.5 ms for a 22,000-point pile (the
