@@ -70,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
         if not scene.in_pile:
             break
         start, settle_info = scene.snapshot(), dict(scene.settle_info)
+        # from the restored state both times: a pile just built has its positions one step
+        # ahead of the kinematics it was rendered with, which is enough to move a grasp
+        scene.restore(start)
         b = paired_try(scene, frozen, args.planner, args.seed, k)
         state_b = scene.snapshot()
         scene.restore(start)
