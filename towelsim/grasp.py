@@ -70,8 +70,10 @@ class PickConfig:
             iterations), so freezing a few towels costs more than it saves (BENCHMARKS.md).
         resettle_frozen: keep the frozen towels frozen through the re-settle too, and thaw
             them once the pile above is at rest. They were pinned at rest through the try,
-            so only the towels above have anything to settle; ``False`` thaws them first
-            and re-settles the whole pile awake.
+            so only the towels above have anything to settle; ``False`` (the default, and
+            ``fast``'s) thaws them first and re-settles the whole pile awake. Measured on a
+            20-towel pile, the pinned re-settle took 3.4x longer and left another pile
+            (BENCHMARKS.md, ``experiments/resettle_study.py``): kept for such studies.
     """
 
     pre_grasp_height: float = 0.10
