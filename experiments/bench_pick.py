@@ -38,6 +38,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--mesh-spacing", type=float, default=None, help="override (m)")
     parser.add_argument("--pile-dir", type=Path, default=None, help="reuse/save settled piles")
+    parser.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        help="append one line per try here (its record, the preset, mesh and pile figures)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
             scene.restore(start)
             scene.settle_info = dict(info)
             records = _tries(args, scene, preset)
+            if args.json is not None:
+                _append(args.json, n, preset, info, pile_s, records)
             total = statistics.median(r.wall_s for r in records) if records else None
             baseline = total if baseline is None else baseline
             ratio = f"{total / baseline:.2f}x" if total and baseline else "-"
@@ -121,6 +129,27 @@ def _tries(args, scene, preset) -> list:
             break
         records.append(paired_try(scene, preset, args.planner, args.seed, k))
     return records
+
+
+def _append(path: Path, n: int, preset, info: dict, pile_s: float, records: list) -> None:
+    """One JSON line per try: what the table's medians were taken from."""
+    import dataclasses
+    import json
+
+    from towelsim.outputs import jsonable
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as f:
+        for r in records:
+            row = {
+                "towels": n,
+                "preset": preset.name,
+                "mesh_spacing": preset.mesh_spacing,
+                "pile_wall_s": round(pile_s, 1),
+                "pile": info,
+                **dataclasses.asdict(r),
+            }
+            f.write(json.dumps(row, default=jsonable) + "\n")
 
 
 def _median(values) -> str:

@@ -88,3 +88,21 @@ def test_scene_command_uses_the_chosen_physics_preset(tmp_path):
         assert main([*args, "--physics", preset, "--out", str(out), "--quiet"]) == 0
         recorded = json.loads((out / "scene.json").read_text())["config"]["physics"]
         assert recorded["tolerance"] == get_preset(preset).physics.tolerance
+
+
+def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys):
+    import os
+
+    out = tmp_path / "bench.jsonl"
+    args = ["bench", "pick", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
+    cores = os.sched_getaffinity(0)
+    try:  # the bench pins itself to one core
+        assert main([*args, "--tries", "1", "--mesh-spacing", "0.05", "--json", str(out)]) == 0
+    finally:
+        os.sched_setaffinity(0, cores)
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["towels"] == 1 and row["preset"] == "fast" and row["mesh_spacing"] == 0.05
+    assert row["gn"] in (0, 1) and row["wall_s"] > 0 and row["pile"]["settled"]
+    assert "| fast | 1 |" in capsys.readouterr().out
