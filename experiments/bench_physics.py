@@ -3,9 +3,11 @@
 For each pile size it builds the scene, drops the towels one by one, settles the pile, and
 then steps the settled pile a little longer. It prints the simulated and wall time of each
 phase and the steps per second. Runs on one core (the process is pinned to CPU 0 where
-the OS allows it). It uses the reference physics; of the ``fast`` preset's levers only the
-CG tolerance acts while dropping and settling (see ``towelsim bench pick``, ``bench
-agreement`` and ``experiments/profile_levers.py`` for the others).
+the OS allows it). It uses the reference physics unless ``--physics`` names another preset;
+of the ``fast`` preset's levers only the CG tolerance acts while dropping and settling, and
+after the settle a ``fast`` pile may sleep, so its rest figure is that of a sleeping pile
+(see ``towelsim bench pick``, ``bench agreement`` and ``experiments/profile_levers.py`` for
+the others). ``--mesh-spacing`` overrides the preset's towel mesh.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import time
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
+
     parser.add_argument(
         "--towels",
         type=int,
@@ -34,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=100,
         help="steps of the settled pile to time (default 100)",
     )
+    parser.add_argument(
+        "--physics",
+        choices=presets.names(),
+        default="reference",
+        help="physics preset (default: reference, the straightforward settings)",
+    )
+    parser.add_argument("--mesh-spacing", type=float, default=None, help="towel mesh (m)")
     parser.add_argument("--json", type=str, default=None, help="also write the rows here")
 
 
@@ -42,11 +53,23 @@ def pin_one_core() -> None:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 
-def measure(scene_name: str, towel: str, n: int, seed: int, rest_steps: int) -> dict:
-    from towelsim.scene import SceneConfig, TowelScene
+def measure(
+    scene_name: str,
+    towel: str,
+    n: int,
+    seed: int,
+    rest_steps: int,
+    preset: str = "reference",
+    mesh_spacing: float | None = None,
+) -> dict:
+    from towelsim.presets import get_preset
+    from towelsim.scene import TowelScene
 
+    p = get_preset(preset)
+    kwargs = {} if mesh_spacing is None else {"mesh_spacing": mesh_spacing}
+    cfg = p.scene_config(scene=scene_name, towel=towel, num_towels=n, seed=seed, **kwargs)
     t0 = time.perf_counter()
-    scene = TowelScene(SceneConfig(scene=scene_name, towel=towel, num_towels=n, seed=seed))
+    scene = TowelScene(cfg)
     build = time.perf_counter() - t0
     dt = scene.model.opt.timestep
     t0 = time.perf_counter()
@@ -61,6 +84,8 @@ def measure(scene_name: str, towel: str, n: int, seed: int, rest_steps: int) -> 
     steps = (drop_sim + info["settle_sim_time"]) / dt
     return {
         "towels": n,
+        "preset": p.name,
+        "mesh_spacing": cfg.mesh_spacing,
         "vertices": int(scene.model.nflexvert),
         "dofs": int(scene.model.nv),
         "build_s": round(build, 3),
@@ -79,9 +104,14 @@ def measure(scene_name: str, towel: str, n: int, seed: int, rest_steps: int) -> 
 def run(args: argparse.Namespace) -> int:
     import mujoco
 
+    from towelsim.presets import get_preset
+
+    preset = get_preset(args.physics)  # unknown names fail here, before any work
+    mesh = preset.mesh_spacing if args.mesh_spacing is None else args.mesh_spacing
     pin_one_core()
     print(
         f"# towelsim bench physics: {args.scene}, {args.towel}, seed {args.seed}, "
+        f"preset {preset.name}, mesh {mesh * 1e3:.0f} mm, "
         f"MuJoCo {mujoco.__version__}, {platform.processor() or platform.machine()}, 1 core"
     )
     header = (
@@ -99,7 +129,9 @@ def run(args: argparse.Namespace) -> int:
     print(" | ".join(header))
     rows = []
     for n in args.towels:
-        row = measure(args.scene, args.towel, n, args.seed, args.rest_steps)
+        row = measure(
+            args.scene, args.towel, n, args.seed, args.rest_steps, preset.name, args.mesh_spacing
+        )
         rows.append(row)
         print(" | ".join(str(row[h]) for h in header), flush=True)
     if args.json:

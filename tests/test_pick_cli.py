@@ -1,4 +1,5 @@
-"""``towelsim pick`` end to end on a one-towel table pile: one JSON line per try."""
+"""``towelsim pick`` end to end on a one-towel table pile: one JSON line per try; ``bench
+pick`` and ``bench physics`` on one-towel piles."""
 
 from __future__ import annotations
 
@@ -106,3 +107,23 @@ def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys):
     assert row["towels"] == 1 and row["preset"] == "fast" and row["mesh_spacing"] == 0.05
     assert row["gn"] in (0, 1) and row["wall_s"] > 0 and row["pile"]["settled"]
     assert "| fast | 1 |" in capsys.readouterr().out
+
+
+def test_bench_physics_times_a_preset_at_a_mesh(tmp_path, capsys):
+    import os
+
+    out = tmp_path / "physics.json"
+    args = ["bench", "physics", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
+    cores = os.sched_getaffinity(0)
+    try:  # the bench pins itself to one core
+        code = main(
+            [*args, "--rest-steps", "5", "--physics", "fast", "--mesh-spacing", "0.05"]
+            + ["--json", str(out)]
+        )
+    finally:
+        os.sched_setaffinity(0, cores)
+    assert code == 0
+    (row,) = json.loads(out.read_text())
+    assert row["preset"] == "fast" and row["mesh_spacing"] == 0.05
+    assert row["vertices"] == 49 and row["settled"]
+    assert "preset fast, mesh 50 mm" in capsys.readouterr().out
