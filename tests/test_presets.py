@@ -35,3 +35,12 @@ def test_fast_keeps_the_mesh_timestep_and_cones():
     cfg = fast.scene_config(scene="table", num_towels=2, seed=4)
     assert cfg.physics == fast.physics and cfg.num_towels == 2
     assert dataclasses.replace(cfg, physics=ref.physics) != cfg
+
+
+def test_coarse_is_fast_on_a_coarser_mesh():
+    """Only the mesh differs: every solver and pick lever is fast's."""
+    coarse, fast = presets.get_preset("coarse"), presets.FAST
+    assert coarse.mesh_spacing == 0.05 > fast.mesh_spacing
+    assert coarse.physics == fast.physics and coarse.pick == fast.pick
+    assert coarse.scene_config(num_towels=3).mesh_spacing == 0.05
+    assert presets.DEFAULT_PRESET != "coarse"
