@@ -5,9 +5,9 @@
 * ``fast`` skips work that cannot change the outcome or changed none in paired tests; it
   is offered (and the default) because its GN agreement with ``reference`` on a fixed set
   of seeded tries was measured and recorded (``towelsim bench agreement``).
-* ``coarse`` is ``fast`` on a 5 cm towel mesh instead of 3 cm: a *different cloth* (a
-  third of the vertices, folds only every 5 cm), offered for runs the 3 cm cloth makes too
-  long (the paper's 20-towel protocol). Its tries cannot be paired with the 3 cm ones (the
+* ``coarse`` is ``fast`` on a 5 cm towel mesh instead of 3 cm: a *different cloth* (77
+  vertices per ``towel`` instead of 198, folds only every 5 cm), offered for runs the 3 cm
+  cloth makes too long (the paper's 20-towel protocol). Its tries cannot be paired with the 3 cm ones (the
   piles differ); its GN shares beside theirs on the same seeds are in ``BENCHMARKS.md``.
 
 A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
