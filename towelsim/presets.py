@@ -7,8 +7,9 @@
   of seeded tries was measured and recorded (``towelsim bench agreement``).
 * ``coarse`` is ``fast`` on a 5 cm towel mesh instead of 3 cm: a *different cloth* (77
   vertices per ``towel`` instead of 198, folds only every 5 cm), offered for runs the 3 cm
-  cloth makes too long (the paper's 20-towel protocol). Its tries cannot be paired with the 3 cm ones (the
-  piles differ); its GN shares beside theirs on the same seeds are in ``BENCHMARKS.md``.
+  cloth makes too long (the paper's 20-towel protocol). Its tries cannot be paired with
+  the 3 cm ones (the piles differ); its GN shares beside theirs on the same seeds are in
+  ``BENCHMARKS.md``.
 
 A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
 and :meth:`Preset.pick_config`, so every command (``pick``, ``reproduce``, the Gymnasium
