@@ -154,3 +154,28 @@ def test_a_run_refuses_to_resume_under_a_changed_preset(tmp_path, monkeypatch):
     monkeypatch.setitem(presets.PRESETS, name, changed)
     with pytest.raises(ConfigError, match="preset of the same name with other settings"):
         campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
+
+
+def test_report_writes_the_finished_experiments_and_runs_nothing(serial, tmp_path):
+    import shutil
+
+    out = tmp_path / "partial"
+    shutil.copytree(serial, out)
+    for name in ("table_6.md", "summary.md"):
+        (out / name).unlink()
+    (out / "experiments" / "table_6_e02" / "result.json").unlink()  # as if still running
+    log = (out / "tries.jsonl").read_text()
+    assert _reproduce(out, "--experiments", "2", "--tries", "2", "--report") == 0
+    assert (out / "tries.jsonl").read_text() == log  # no try was made
+    assert not (out / "experiments" / "table_6_e02" / "result.json").exists()
+    assert "table_6_e02" in (out / "table_6.md").read_text()  # listed as not finished
+    summary = (out / "summary.md").read_text()
+    assert "**partial report:** 1 of 2 experiments finished" in summary
+    assert "tries/minute" not in summary
+    rows = list(csv.DictReader((out / "table_6.csv").open()))
+    assert [r["experiment"] for r in rows] == ["1", "total"]
+
+
+def test_report_needs_a_run_with_the_same_arguments(serial, tmp_path):
+    assert _reproduce(tmp_path / "empty", "--report") == 2  # no run.json there
+    assert _reproduce(serial, "--experiments", "3", "--tries", "2", "--report") == 2

@@ -121,6 +121,26 @@ def _run_locked(kind, specs, run_dir, meta, workers, executor, progress) -> Camp
     return CampaignResult(results, errors, time.perf_counter() - t0, sum(done.values()), dropped)
 
 
+def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> CampaignResult:
+    """The experiments of a run that have finished, read back without running anything.
+
+    What ``towelsim reproduce --report`` writes its tables from: a long run can be looked at
+    while it goes on (in another process) or after it was stopped. The run directory must
+    hold a run of exactly these experiments; the others are simply missing.
+    """
+    run_dir = Path(run_dir)
+    if not (run_dir / RUN_FILE).exists():
+        raise ConfigError(f"{run_dir} holds no run ({RUN_FILE} is missing)")
+    claim_run_dir(run_dir, identity(kind, specs), {})  # the file exists: this only checks
+    results = {}
+    for spec in specs:
+        path = experiment_dir(run_dir, spec) / checkpoint.RESULT
+        if path.exists():
+            results[spec.key] = ExperimentResult.from_dict(checkpoint.read_json(path))
+    tries = sum(len(r.records) for r in results.values())
+    return CampaignResult(results, {}, 0.0, tries, 0)
+
+
 class Progress:
     """One tqdm bar per arm: tries done (of an estimate), success rate, ETA."""
 

@@ -135,14 +135,23 @@ def summary_markdown(data: dict) -> str:
 def _run_lines(run: dict) -> list[str]:
     versions = ", ".join(f"{k} {v}" for k, v in run.get("versions", {}).items())
     physics = run.get("config", {}).get("physics")
-    return [
+    partial = run.get("report_only")
+    lines = [f"* **partial report:** {partial}"] if partial else []
+    ended = "report written" if partial else "finished"
+    if partial:
+        wall = f"* wall time: {run['experiment_wall_s']} s summed over the finished experiments"
+    else:
+        wall = (
+            f"* wall time: {run['session_wall_s']} s this session; {run['experiment_wall_s']} "
+            f"s summed over experiments (all workers, all sessions); {run['resumed_tries']} "
+            "tries read back from an earlier session"
+        )
+    return lines + [
         f"* command: `{run.get('command', '')}`",
-        f"* started {run.get('started_utc')}, finished {run.get('finished_utc')}",
+        f"* started {run.get('started_utc')}, {ended} {run.get('finished_utc')}",
         f"* git revision: `{run.get('git_revision')}`; physics preset: `{physics}`",
         f"* machine: {run.get('machine')}; {versions}",
-        f"* wall time: {run['session_wall_s']} s this session; {run['experiment_wall_s']} s "
-        f"summed over experiments (all workers, all sessions); {run['resumed_tries']} tries "
-        "read back from an earlier session",
+        wall,
     ]
 
 
@@ -176,6 +185,12 @@ def _timing_lines(data: dict) -> list[str]:
     t = data["timings"]
     if not t:
         return ["* no try was made"]
+    per_try = [
+        f"* wall time per try: median {t['median_try_wall_s']} s, mean {t['mean_try_wall_s']} s",
+        f"* planner latency: median {t['median_plan_ms']} ms",
+    ]
+    if data["run"].get("report_only"):  # nothing ran: no rate to give
+        return per_try
     wall = data["run"]["session_wall_s"]
     fresh = t["tries"] - data["run"]["resumed_tries"]
     rate = 60.0 * fresh / wall if wall > 0 else float("nan")
@@ -188,6 +203,5 @@ def _timing_lines(data: dict) -> list[str]:
     return [
         f"* {fresh} tries made in {wall} s this session: {rate:.1f} tries/minute "
         f"(all workers){caveat}",
-        f"* wall time per try: median {t['median_try_wall_s']} s, mean {t['mean_try_wall_s']} s",
-        f"* planner latency: median {t['median_plan_ms']} ms",
+        *per_try,
     ]

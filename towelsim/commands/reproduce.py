@@ -5,8 +5,9 @@ small piles and few tries, the CI smoke run) and writes into ``--out``: ``tries.
 (one line per try as it happens), ``table_N.md`` / ``table_N.csv`` beside the paper's
 numbers, ``summary.md`` / ``summary.json``, and the figures ``gn_distribution.png``,
 ``success_per_experiment.png`` and ``gallery.png``. Interrupted and restarted with the
-same arguments and ``--out``, it resumes where it stopped. Exit status 1 if an experiment
-failed (its error is in ``summary.md``), 2 for bad arguments.
+same arguments and ``--out``, it resumes where it stopped; with ``--report`` added it runs
+nothing and writes the outputs of the experiments finished so far. Exit status 1 if an
+experiment failed (its error is in ``summary.md``), 2 for bad arguments.
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "and 3 tries (5-6); a few minutes",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="run nothing: write the tables, figures and summary from the experiments "
+        "already finished in --out (a long run, while it runs or after it stopped)",
+    )
 
 
 def parse_tables(text: str) -> tuple[int, ...]:
@@ -85,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     specs = table_specs(cfg)
+    if args.report:
+        return _report_only(cfg, specs, args.out)
     meta = run_metadata(getattr(args, "_argv", None))
     meta["config"] = dataclasses.asdict(cfg)
     outcome = run_campaign(
@@ -102,6 +111,24 @@ def run(args: argparse.Namespace) -> int:
         print(f"experiment {key} failed: {error}")
     print(f"-> {args.out}")
     return 1 if outcome.errors else 0
+
+
+def _report_only(cfg, specs, out: Path) -> int:
+    """``--report``: the outputs of the experiments finished so far; nothing runs."""
+    from towelsim import checkpoint
+    from towelsim.campaign import RUN_FILE, read_finished
+
+    outcome = read_finished("reproduce", specs, out)
+    meta = {k: v for k, v in checkpoint.read_json(out / RUN_FILE).items() if k != "identity"}
+    meta["report_only"] = (
+        f"{len(outcome.results)} of {len(specs)} experiments finished; written by "
+        "`--report` without running anything (the same command without `--report` "
+        "resumes the run)"
+    )
+    summary = write_outputs(cfg, specs, outcome, out, meta)
+    print(summary["headline"])
+    print(f"{meta['report_only']} -> {out}")
+    return 0
 
 
 def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
