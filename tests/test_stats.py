@@ -37,6 +37,8 @@ def test_wilson_rejects_impossible_counts_and_is_nan_without_tries():
     with pytest.raises(ConfigError):
         wilson(3, 2)
     assert math.isnan(wilson(0, 0).estimate)
+    assert wilson(0, 0).percent() == "– (no tries)"  # not "nan%"
+    assert wilson(0, 0).points() == "– (no paired piles)"
 
 
 def test_newcombe_difference_matches_the_published_example():

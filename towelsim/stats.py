@@ -44,6 +44,8 @@ class Interval:
     def percent(self, digits: int = 1) -> str:
         """``"79.7% [77.0, 82.2]"``."""
         e, lo, hi = (100 * v for v in (self.estimate, self.low, self.high))
+        if math.isnan(e):
+            return "– (no tries)"
         if math.isnan(lo):
             return f"{e:.{digits}f}% [no interval]"
         return f"{e:.{digits}f}% [{lo:.{digits}f}, {hi:.{digits}f}]"
@@ -51,6 +53,8 @@ class Interval:
     def points(self, digits: int = 1) -> str:
         """A difference in percentage points: ``"+11.0 pt [-1.7, 23.7]"``."""
         e, lo, hi = (100 * v for v in (self.estimate, self.low, self.high))
+        if math.isnan(e):
+            return "– (no paired piles)"
         if math.isnan(lo):
             return f"{e:+.{digits}f} pt [no interval: fewer than two piles]"
         return f"{e:+.{digits}f} pt [{lo:+.{digits}f}, {hi:+.{digits}f}]"
