@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from towelsim.cli import main
 
 FIELDS = {
@@ -91,16 +93,20 @@ def test_scene_command_uses_the_chosen_physics_preset(tmp_path):
         assert recorded["tolerance"] == get_preset(preset).physics.tolerance
 
 
-def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys):
+@pytest.fixture
+def keep_cores():
+    """The benches pin the process to one core; give the rest of the suite its cores back."""
     import os
 
+    cores = os.sched_getaffinity(0)
+    yield
+    os.sched_setaffinity(0, cores)
+
+
+def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys, keep_cores):
     out = tmp_path / "bench.jsonl"
     args = ["bench", "pick", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
-    cores = os.sched_getaffinity(0)
-    try:  # the bench pins itself to one core
-        assert main([*args, "--tries", "1", "--mesh-spacing", "0.05", "--json", str(out)]) == 0
-    finally:
-        os.sched_setaffinity(0, cores)
+    assert main([*args, "--tries", "1", "--mesh-spacing", "0.05", "--json", str(out)]) == 0
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     assert len(rows) == 1
     row = rows[0]
@@ -109,19 +115,13 @@ def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys):
     assert "| fast | 1 |" in capsys.readouterr().out
 
 
-def test_bench_physics_times_a_preset_at_a_mesh(tmp_path, capsys):
-    import os
-
+def test_bench_physics_times_a_preset_at_a_mesh(tmp_path, capsys, keep_cores):
     out = tmp_path / "physics.json"
     args = ["bench", "physics", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
-    cores = os.sched_getaffinity(0)
-    try:  # the bench pins itself to one core
-        code = main(
-            [*args, "--rest-steps", "5", "--physics", "fast", "--mesh-spacing", "0.05"]
-            + ["--json", str(out)]
-        )
-    finally:
-        os.sched_setaffinity(0, cores)
+    code = main(
+        [*args, "--rest-steps", "5", "--physics", "fast", "--mesh-spacing", "0.05"]
+        + ["--json", str(out)]
+    )
     assert code == 0
     (row,) = json.loads(out.read_text())
     assert row["preset"] == "fast" and row["mesh_spacing"] == 0.05
