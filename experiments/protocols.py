@@ -80,7 +80,12 @@ QUICK = {"experiments": 1, "towels": 2, "tries": 3, "max_tries": 4}
 
 
 def table_specs(cfg: ReproduceConfig) -> list[ExperimentSpec]:
-    """Every experiment of the chosen tables, seeded from (seed, pile key, experiment)."""
+    """Every experiment of the chosen tables, seeded from (seed, pile key, experiment).
+
+    They run experiment by experiment (experiment 1 of every table, then 2, ...): a long run
+    stopped part-way, or looked at with ``--report``, has something of every table, and
+    Tables 5 and 6 hold whole pairs.
+    """
     cfg.validate()
     physics = _preset_name(cfg.physics)
     specs = []
@@ -107,6 +112,7 @@ def table_specs(cfg: ReproduceConfig) -> list[ExperimentSpec]:
                     gallery=cfg.gallery if e <= GALLERY_EXPERIMENTS else 0,
                 )
             )
+    specs.sort(key=lambda s: s.experiment)  # stable: table order within an experiment
     return specs
 
 
@@ -141,15 +147,19 @@ class CompareConfig:
 
 
 def compare_specs(cfg: CompareConfig) -> list[ExperimentSpec]:
-    """Pile j of every planner shares its seeds: the comparison is paired by pile."""
+    """Pile j of every planner shares its seeds: the comparison is paired by pile.
+
+    The experiments run pile by pile (pile 1 of every planner, then pile 2, ...), so a long
+    comparison that is stopped part-way, or looked at with ``--report``, holds whole pairs.
+    """
     cfg.validate()
     physics = _preset_name(cfg.physics)
     piles = math.ceil(cfg.tries / cfg.tries_per_pile)
     specs = []
-    for planner in cfg.planners:
-        for j in range(1, piles + 1):
-            pile_seed, camera_seed = experiment_seeds(cfg.seed, PAIRED_PILE_KEY, j)
-            tries = min(cfg.tries_per_pile, cfg.tries - (j - 1) * cfg.tries_per_pile)
+    for j in range(1, piles + 1):
+        pile_seed, camera_seed = experiment_seeds(cfg.seed, PAIRED_PILE_KEY, j)
+        tries = min(cfg.tries_per_pile, cfg.tries - (j - 1) * cfg.tries_per_pile)
+        for planner in cfg.planners:
             specs.append(
                 ExperimentSpec(
                     arm=planner,

@@ -32,3 +32,37 @@ def test_compare_two_planners_on_paired_piles(tmp_path):
 def test_compare_needs_two_known_planners(tmp_path, capsys):
     assert main(["compare", "--planners", "highest_point", "--out", str(tmp_path)]) == 2
     assert main(["compare", "--planners", "highest_point,nope", "--out", str(tmp_path)]) == 2
+
+
+def _compare(out, *extra):
+    argv = ["compare", "--planners", "highest_point,convex_wrinkle", "--tries", "2"]
+    argv += ["--tries-per-pile", "1", "--towels", "1", "--workers", "1", "--quiet"]
+    return main([*argv, *extra, "--out", str(out)])
+
+
+def test_compare_runs_pile_by_pile_and_reports_the_finished_pairs(tmp_path):
+    from towelsim.experiments.protocols import CompareConfig, compare_specs
+
+    specs = compare_specs(CompareConfig(tries=2, tries_per_pile=1, towels=1))
+    assert [(s.experiment, s.planner) for s in specs] == [
+        (1, "highest_point"),
+        (1, "convex_wrinkle"),
+        (2, "highest_point"),
+        (2, "convex_wrinkle"),
+    ]
+    assert _compare(tmp_path) == 0
+    (tmp_path / "experiments" / "convex_wrinkle_e02" / "result.json").unlink()  # still running
+    log = (tmp_path / "tries.jsonl").read_text()
+    assert _compare(tmp_path, "--report") == 0
+    assert (tmp_path / "tries.jsonl").read_text() == log  # nothing ran
+    md = (tmp_path / "compare.md").read_text()
+    assert "**partial report:** 3 of 4 experiments finished" in md
+    assert "Not finished (1 experiments): `convex_wrinkle_e02`" in md
+    data = json.loads((tmp_path / "compare.json").read_text())
+    rows = {r["planner"]: r for r in data["planners"]}
+    assert (rows["highest_point"]["piles"], rows["convex_wrinkle"]["piles"]) == (2, 1)
+    assert data["not_finished"] == ["convex_wrinkle_e02"]
+
+
+def test_compare_report_needs_a_run_with_the_same_arguments(tmp_path):
+    assert _compare(tmp_path / "none", "--report") == 2

@@ -156,6 +156,31 @@ def test_a_run_refuses_to_resume_under_a_changed_preset(tmp_path, monkeypatch):
         campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
 
 
+def test_a_run_resumes_whatever_order_its_experiments_were_listed_in(tmp_path):
+    """Runs started before the experiment-by-experiment order still resume; a changed
+    experiment is still refused."""
+    import dataclasses as dc
+
+    from towelsim.experiments.protocols import ReproduceConfig, table_specs
+
+    from towelsim import campaign
+    from towelsim.errors import ConfigError
+
+    specs = table_specs(ReproduceConfig(tables=(5, 6), experiments=2, towels=2, tries=1))
+    assert [(s.experiment, s.arm) for s in specs] == [
+        (1, "table_5"),
+        (1, "table_6"),
+        (2, "table_5"),
+        (2, "table_6"),
+    ]
+    table_major = sorted(specs, key=lambda s: s.arm)
+    campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", table_major), {})
+    assert campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
+    changed = [dc.replace(specs[0], tries=2), *specs[1:]]
+    with pytest.raises(ConfigError, match="table_5 experiment 1 differs in tries"):
+        campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", changed), {})
+
+
 def test_report_writes_the_finished_experiments_and_runs_nothing(serial, tmp_path):
     import shutil
 

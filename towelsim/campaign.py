@@ -58,7 +58,7 @@ def claim_run_dir(run_dir: Path, ident: dict, meta: dict) -> bool:
     path = Path(run_dir) / RUN_FILE
     if path.exists():
         saved = checkpoint.read_json(path)
-        if saved.get("identity") != ident:
+        if not same_identity(saved.get("identity"), ident):
             raise ConfigError(
                 f"{run_dir} holds a run with other arguments ({_difference(saved, ident)}); "
                 "resume it with the same arguments or choose another --out"
@@ -68,11 +68,22 @@ def claim_run_dir(run_dir: Path, ident: dict, meta: dict) -> bool:
     return False
 
 
+def same_identity(saved: dict | None, ident: dict) -> bool:
+    """The same experiments and presets, in any order: the order in which the experiments
+    run (a choice of the protocol's code) does not change any of their results."""
+    return saved is not None and _normalised(saved) == _normalised(ident)
+
+
+def _normalised(ident: dict) -> dict:
+    experiments = sorted(ident.get("experiments", []), key=lambda e: (e["arm"], e["experiment"]))
+    return {**ident, "experiments": experiments}
+
+
 def _difference(saved: dict, ident: dict) -> str:
-    old = saved.get("identity", {})
+    old = _normalised(saved.get("identity", {}))
     if old.get("kind") != ident["kind"]:
         return f"a {old.get('kind')} run"
-    a, b = old.get("experiments", []), ident["experiments"]
+    a, b = old.get("experiments", []), _normalised(ident)["experiments"]
     if len(a) != len(b):
         return f"{len(a)} experiments, not {len(b)}"
     for x, y in zip(a, b, strict=True):

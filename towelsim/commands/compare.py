@@ -4,7 +4,8 @@ Every planner gets ``--tries`` tries, made in piles of ``--tries-per-pile`` (20,
 Tables 5–6; refilled when a pile empties). Pile *j* is the same seeded pile, with the same
 camera noise, for every planner, so each difference is paired by pile. Writes
 ``compare.md``, ``compare.json`` and ``tries.jsonl`` into ``--out``; resumable like
-``towelsim reproduce``.
+``towelsim reproduce``, and like it, ``--report`` runs nothing and writes the comparison of
+the piles finished so far (a long comparison, while it runs or after it stopped).
 """
 
 from __future__ import annotations
@@ -38,15 +39,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--physics", choices=presets.names(), default=presets.DEFAULT_PRESET)
     parser.add_argument("--out", type=Path, default=Path("out/compare"))
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="run nothing: write the comparison of the piles already finished in --out",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from towelsim.campaign import run_campaign
-    from towelsim.experiments.protocols import CompareConfig, compare_specs
-    from towelsim.report import write_text
-    from towelsim.run_info import now, run_metadata
+    from towelsim.experiments.protocols import compare_specs
+    from towelsim.run_info import run_metadata
 
-    cfg = CompareConfig(
+    cfg = config_from_args(args)
+    specs = compare_specs(cfg)
+    if args.report:
+        return _report_only(cfg, specs, args.out)
+    meta = {**run_metadata(getattr(args, "_argv", None)), "config": dataclasses.asdict(cfg)}
+    outcome = run_campaign(
+        "compare", specs, args.out, meta, args.workers, args.executor, not args.quiet
+    )
+    data = write_outputs(cfg, specs, outcome, args.out, meta)
+    for row in data["planners"]:
+        print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
+    for pair in data["differences"]:
+        print(f"{pair['b']} - {pair['a']}: {pair['paired_text']}")
+    print(f"-> {args.out}")
+    return 1 if outcome.errors else 0
+
+
+def config_from_args(args: argparse.Namespace):
+    from towelsim.experiments.protocols import CompareConfig
+
+    return CompareConfig(
         planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
         tries=args.tries,
         tries_per_pile=args.tries_per_pile,
@@ -56,22 +81,40 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         physics=args.physics,
     )
-    specs = compare_specs(cfg)
-    meta = {**run_metadata(getattr(args, "_argv", None)), "config": dataclasses.asdict(cfg)}
-    outcome = run_campaign(
-        "compare", specs, args.out, meta, args.workers, args.executor, not args.quiet
+
+
+def _report_only(cfg, specs, out: Path) -> int:
+    """``--report``: the comparison of the experiments finished so far; nothing runs."""
+    from towelsim import checkpoint
+    from towelsim.campaign import RUN_FILE, read_finished
+
+    outcome = read_finished("compare", specs, out)
+    meta = {k: v for k, v in checkpoint.read_json(out / RUN_FILE).items() if k != "identity"}
+    meta["report_only"] = (
+        f"{len(outcome.results)} of {len(specs)} experiments finished; written by "
+        "`--report` without running anything (the same command without `--report` "
+        "resumes the run)"
     )
-    data = comparison(cfg, outcome.results)
-    data["run"] = {**meta, "finished_utc": now(), "session_wall_s": round(outcome.wall_s, 1)}
-    data["errors"] = outcome.errors
-    write_text(args.out / "compare.json", json.dumps(data, indent=1) + "\n")
-    write_text(args.out / "compare.md", markdown(data))
+    data = write_outputs(cfg, specs, outcome, out, meta)
     for row in data["planners"]:
         print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
-    for pair in data["differences"]:
-        print(f"{pair['b']} - {pair['a']}: {pair['paired_text']}")
-    print(f"-> {args.out}")
-    return 1 if outcome.errors else 0
+    print(f"{meta['report_only']} -> {out}")
+    return 0
+
+
+def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
+    """``compare.json`` and ``compare.md``; returns the comparison as data."""
+    from towelsim.report import write_text
+    from towelsim.run_info import now
+
+    data = comparison(cfg, outcome.results)
+    stamp = "report_utc" if meta.get("report_only") else "finished_utc"
+    data["run"] = {**meta, stamp: now(), "session_wall_s": round(outcome.wall_s, 1)}
+    data["errors"] = outcome.errors
+    data["not_finished"] = [s.key for s in specs if s.key not in outcome.results]
+    write_text(out / "compare.json", json.dumps(data, indent=1) + "\n")
+    write_text(out / "compare.md", markdown(data))
+    return data
 
 
 def comparison(cfg, results) -> dict:
@@ -123,15 +166,20 @@ def comparison(cfg, results) -> dict:
 
 def markdown(data: dict) -> str:
     cfg, run = data["config"], data["run"]
-    lines = [
-        f"# Planner comparison: {', '.join(cfg['planners'])}",
-        "",
+    lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]
+    if run.get("report_only"):
+        lines += [f"**partial report:** {run['report_only']}.", ""]
+    lines += [
         f"* protocol: {cfg['tries']} tries per planner in piles of {cfg['tries_per_pile']} "
         f"tries ({cfg['towels']} {cfg['towel']} towels on the {cfg['scene']}, refilled when "
         "empty); the same seeded piles and camera noise for every planner",
         f"* command: `{run['command']}`",
-        f"* started {run['started_utc']}, finished {run['finished_utc']}; "
-        f"{run['session_wall_s']} s this session",
+        f"* started {run['started_utc']}, "
+        + (
+            f"this report written {run['report_utc']}"
+            if run.get("report_only")
+            else f"finished {run['finished_utc']}; {run['session_wall_s']} s this session"
+        ),
         f"* git revision `{run['git_revision']}`; physics preset `{cfg['physics']}`; "
         f"machine: {run['machine']}",
         "",
@@ -152,4 +200,8 @@ def markdown(data: dict) -> str:
     if data["errors"]:
         lines += ["", "Experiments that failed:", ""]
         lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]
+    missing = [k for k in data.get("not_finished", []) if k not in data["errors"]]
+    if missing:
+        shown = ", ".join(f"`{k}`" for k in missing[:12]) + (", …" if len(missing) > 12 else "")
+        lines += ["", f"Not finished ({len(missing)} experiments): {shown}"]
     return "\n".join(lines) + "\n"
