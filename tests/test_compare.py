@@ -26,7 +26,10 @@ def test_compare_two_planners_on_paired_piles(tmp_path):
     lines = [json.loads(x) for x in (tmp_path / "tries.jsonl").read_text().splitlines()]
     seeds = {(r["planner"], r["experiment"]): r["seed"] for r in lines}
     assert seeds[("highest_point", 1)] == seeds[("convex_wrinkle", 1)]  # the same pile
-    assert "convex_wrinkle − highest_point" in (tmp_path / "compare.md").read_text()
+    md = (tmp_path / "compare.md").read_text()
+    assert "convex_wrinkle − highest_point" in md
+    assert data["figure"] == "compare.png" and "![compare.png](compare.png)" in md
+    assert (tmp_path / "compare.png").stat().st_size > 0
 
 
 def test_compare_needs_two_known_planners(tmp_path, capsys):

@@ -25,3 +25,37 @@ def test_no_experiment_with_tries_plots_nothing():
     ax = _Axes()
     figures._rates(ax, [(0, 0)], "k", "sim", 0.0)
     assert ax.calls == []
+
+
+def _interval(e, lo, hi):
+    return {"estimate": e, "low": lo, "high": hi}
+
+
+def test_comparison_figure_plots_each_planner_and_each_pair(tmp_path):
+    rows = [
+        {
+            "planner": "a",
+            "tries": 40,
+            "gn_shares": [0.5, 0.4, 0.1],
+            "success": _interval(0.4, 0.26, 0.56),
+        },
+        {
+            "planner": "b",
+            "tries": 0,
+            "gn_shares": [None, None, None],
+            "success": _interval(None, None, None),
+        },
+    ]
+    pairs = [{"a": "a", "b": "b", "paired_by_pile": _interval(0.1, None, None)}]
+    cfg = {"towels": 5, "towel": "square_towel", "scene": "table", "tries_per_pile": 20}
+    data = {"planners": rows, "differences": pairs, "config": {**cfg, "physics": "coarse"}}
+    path = figures.comparison(data, tmp_path / "compare.png")
+    assert path.exists() and path.stat().st_size > 0
+
+
+def test_an_interval_without_bounds_is_a_dot_and_without_estimate_nothing():
+    ax = _Axes()
+    figures._interval(ax, 1.0, _interval(0.25, None, None), "k")
+    figures._interval(ax, 2.0, _interval(None, None, None), "k")
+    ((x, y),) = ax.calls
+    np.testing.assert_allclose((x, y), ([0.25], [1.0]))

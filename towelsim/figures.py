@@ -6,6 +6,8 @@
 * :func:`success_per_experiment` — each experiment's success rate with its Wilson interval,
   beside the paper's.
 * :func:`gallery` — successes and failures side by side, from the kept grasp pictures.
+* :func:`comparison` — ``towelsim compare``: each planner's GN shares and success rate, and
+  every pairwise difference (paired by pile) with its interval against zero.
 """
 
 from __future__ import annotations
@@ -116,6 +118,58 @@ def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3
             ax.axis("off")
         row[0].set_title(_caption(entry), fontsize=9, loc="left")
     return _save(plt, fig, path)
+
+
+def comparison(data: dict, path: Path) -> Path:
+    """``data``: what ``towelsim compare`` writes to ``compare.json``."""
+    plt = _pyplot()
+    rows, pairs = data["planners"], data["differences"]
+    height = 0.45 * max(len(rows), len(pairs)) + 2.0
+    fig, axes = plt.subplots(1, 3, figsize=(15, height), width_ratios=(1, 0.8, 0.8))
+    y = np.arange(len(rows))[::-1]
+    names = [f"{r['planner']} ({r['tries']})" for r in rows]
+    left = np.zeros(len(rows))
+    for k, colour in enumerate(("tab:red", "tab:green", "tab:orange")):
+        shares = np.array([(r["gn_shares"][k] or 0.0) for r in rows])
+        axes[0].barh(y, shares, left=left, color=colour, label=f"GN = {k}" + "+" * (k == 2))
+        left += shares
+    axes[0].set_yticks(y, names)
+    axes[0].set_xlim(0, 1)
+    axes[0].set_xlabel("share of tries (tries in brackets)")
+    axes[0].legend(fontsize=8, ncol=3, loc="lower center", bbox_to_anchor=(0.5, 1.0))
+    for yy, r in zip(y, rows, strict=True):
+        _interval(axes[1], yy, r["success"], SIM_COLOUR)
+    axes[1].set_yticks(y, [])
+    axes[1].set_ylim(axes[0].get_ylim())
+    axes[1].set_xlim(-0.02, 1.02)
+    axes[1].set_xlabel("success rate (GN = 1), Wilson 95 %")
+    yp = np.arange(len(pairs))[::-1]
+    for yy, pair in zip(yp, pairs, strict=True):
+        _interval(axes[2], yy, pair["paired_by_pile"], "black")
+    axes[2].axvline(0.0, color="grey", lw=0.8)
+    bounds = [abs(v) for p in pairs for v in p["paired_by_pile"].values() if v is not None]
+    reach = max([0.05, *bounds]) * 1.15
+    axes[2].set_xlim(-reach, reach)
+    axes[2].set_ylim(-0.6, len(pairs) - 0.4)
+    axes[2].set_yticks(yp, [f"{p['b']} − {p['a']}" for p in pairs])
+    axes[2].yaxis.tick_right()
+    axes[2].set_xlabel("difference in success (paired by pile), 95 %")
+    cfg = data["config"]
+    fig.suptitle(
+        f"{cfg['towels']} {cfg['towel']} towels on the {cfg['scene']}, piles of "
+        f"{cfg['tries_per_pile']} tries, physics {cfg['physics']}",
+        fontsize=10,
+    )
+    return _save(plt, fig, path)
+
+
+def _interval(ax, y: float, interval: dict, colour: str) -> None:
+    """A dot with its error bar; a dot alone where there is no interval (None)."""
+    e, lo, hi = interval["estimate"], interval["low"], interval["high"]
+    if e is None:
+        return
+    err = None if lo is None else [[max(e - lo, 0.0)], [max(hi - e, 0.0)]]
+    ax.errorbar([e], [y], xerr=err, fmt="o", color=colour, ms=5, capsize=3)
 
 
 def _caption(entry: dict) -> str:

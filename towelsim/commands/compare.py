@@ -104,6 +104,7 @@ def _report_only(cfg, specs, out: Path) -> int:
 
 def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
     """``compare.json`` and ``compare.md``; returns the comparison as data."""
+    from towelsim import figures
     from towelsim.report import write_text
     from towelsim.run_info import now
 
@@ -112,6 +113,8 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
     data["run"] = {**meta, stamp: now(), "session_wall_s": round(outcome.wall_s, 1)}
     data["errors"] = outcome.errors
     data["not_finished"] = [s.key for s in specs if s.key not in outcome.results]
+    if any(r["tries"] for r in data["planners"]):
+        data["figure"] = figures.comparison(data, out / "compare.png").name
     write_text(out / "compare.json", json.dumps(data, indent=1) + "\n")
     write_text(out / "compare.md", markdown(data))
     return data
@@ -200,6 +203,8 @@ def markdown(data: dict) -> str:
     if data["errors"]:
         lines += ["", "Experiments that failed:", ""]
         lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]
+    if data.get("figure"):
+        lines += ["", f"![{data['figure']}]({data['figure']})"]
     missing = [k for k in data.get("not_finished", []) if k not in data["errors"]]
     if missing:
         shown = ", ".join(f"`{k}`" for k in missing[:12]) + (", …" if len(missing) > 12 else "")
