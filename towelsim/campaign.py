@@ -8,7 +8,8 @@
    :class:`~towelsim.errors.ConfigError` (use another directory). How the work is spread
    (``--workers``, ``--executor``) is not part of the identity: it does not change results.
 2. the try log is repaired (``towelsim.checkpoint.repair_log``), finished experiments are
-   read back, the others run (or resume) through ``towelsim.executors``;
+   read back, the others run (or resume) through ``towelsim.executors``; piles that
+   several experiments start from are built once (``towelsim.piles``);
 3. one progress bar per arm shows tries done, the running success rate and an ETA.
 """
 
@@ -19,7 +20,7 @@ import json
 import time
 from pathlib import Path
 
-from towelsim import checkpoint
+from towelsim import checkpoint, piles
 from towelsim.errors import ConfigError
 from towelsim.executors import run_all
 from towelsim.experiment import LOG, ExperimentResult, experiment_dir
@@ -115,6 +116,7 @@ def run_campaign(
 
 def _run_locked(kind, specs, run_dir, meta, workers, executor, progress) -> CampaignResult:
     claim_run_dir(run_dir, identity(kind, specs), meta)
+    piles.mark_shared(run_dir, specs)
     dropped = checkpoint.repair_log(run_dir / LOG, run_dir / "experiments")
     done = {s.key: checkpoint.committed_tries(experiment_dir(run_dir, s)) for s in specs}
     bars = Progress(specs, done, enabled=progress)
@@ -129,6 +131,10 @@ def _run_locked(kind, specs, run_dir, meta, workers, executor, progress) -> Camp
             bars.experiment_done(spec, outcome)
     finally:
         bars.close()
+        finished = {
+            s.key for s in specs if (experiment_dir(run_dir, s) / checkpoint.RESULT).exists()
+        }
+        piles.release(run_dir, specs, finished)
     return CampaignResult(results, errors, time.perf_counter() - t0, sum(done.values()), dropped)
 
 

@@ -8,6 +8,9 @@ a killed run resumes at the first try not committed and gives the same results a
 uninterrupted one. It is a plain function of picklable arguments, so a process pool or a
 Ray task can run it (``towelsim.executors``).
 
+A pile that several experiments of the run start from (Tables 5 and 6, every planner of a
+comparison) is dropped and settled once and loaded by the others (``towelsim.piles``).
+
 Protocols (``towelsim.study``): ``until_empty`` picks until no towel is left (at most
 ``tries`` tries, so a planner that never lifts anything cannot run forever; reaching the
 cap is recorded as ``stopped = "cap"``); ``fixed_tries`` makes exactly ``tries`` tries and
@@ -23,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from towelsim import checkpoint
+from towelsim import checkpoint, piles
 from towelsim.study import FIXED_TRIES, ExperimentSpec
 
 #: name of the try log in a run directory
@@ -101,8 +104,12 @@ class _Job:
         saved = checkpoint.load_checkpoint(exp_dir)
         self.started = time.perf_counter()
         if saved is None:
-            self.scene = make_pile(cfg)
-            self.result = ExperimentResult(spec, [], pile=dict(self.scene.settle_info))
+            if piles.is_shared(run_dir, spec):
+                self.scene, reused = piles.settled_pile(run_dir, spec, cfg)
+            else:
+                self.scene, reused = make_pile(cfg), False
+            info = {**self.scene.settle_info, "reused": reused}
+            self.result = ExperimentResult(spec, [], pile=info)
         else:
             self.scene = TowelScene(cfg)
             self.scene.load(exp_dir / saved["state"])

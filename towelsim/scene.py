@@ -580,7 +580,13 @@ def _progress(enabled: bool, **kwargs):
 
 
 def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
-    """Build a scene, drop all its towels one by one and settle the pile."""
+    """Build a scene, drop all its towels one by one and settle the pile.
+
+    The pile is returned as :meth:`TowelScene.load` would give it back (its state, forwarded):
+    right after the last step, the positions-derived quantities the camera renders would
+    still be one step behind the state, and a pile saved and loaded (a checkpoint, a shared
+    pile) would then take a different first picture than the same pile kept in memory.
+    """
     scene = TowelScene(cfg)
     wall = time.perf_counter()
     scene.drop_all(progress=progress)
@@ -588,4 +594,5 @@ def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
     info = scene.settle(progress=progress)
     info["drop_sim_time"] = round(drop_sim, 4)
     info["total_wall_time"] = round(time.perf_counter() - wall, 3)
+    scene.restore(scene.snapshot())
     return scene
