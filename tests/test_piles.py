@@ -110,8 +110,9 @@ def test_every_experiment_of_a_shared_pile_takes_the_same_first_picture(tmp_path
 def test_killed_in_its_first_try_an_experiment_resumes_with_the_same_result(tmp_path):
     """The checkpoint before the first try is a saved pile too: resumed from it, the first
     try must be the one an uninterrupted experiment makes."""
-    from towelsim.experiment import _Job, experiment_dir, run_experiment
     from towelsim.experiments.protocols import CompareConfig, compare_specs
+
+    from towelsim.experiment import _Job, experiment_dir, run_experiment
 
     # a convex-wrinkle grasp on this pile moves by centimetres for a 5 ms older picture
     cfg = CompareConfig(tries=1, tries_per_pile=1, towels=2, physics="coarse")
