@@ -30,6 +30,7 @@ def test_compare_two_planners_on_paired_piles(tmp_path):
     assert "convex_wrinkle − highest_point" in md
     assert data["figure"] == "compare.png" and "![compare.png](compare.png)" in md
     assert (tmp_path / "compare.png").stat().st_size > 0
+    assert data["gallery"] == "gallery.png" and "![gallery.png](gallery.png)" in md
 
 
 def test_compare_needs_two_known_planners(tmp_path, capsys):
@@ -54,6 +55,8 @@ def test_compare_runs_pile_by_pile_and_reports_the_finished_pairs(tmp_path):
         (2, "convex_wrinkle"),
     ]
     assert _compare(tmp_path) == 0
+    assert _compare(tmp_path, "--report") == 0  # of the whole run
+    assert "**report:** all 4 experiments finished" in (tmp_path / "compare.md").read_text()
     (tmp_path / "experiments" / "convex_wrinkle_e02" / "result.json").unlink()  # still running
     log = (tmp_path / "tries.jsonl").read_text()
     assert _compare(tmp_path, "--report") == 0

@@ -158,6 +158,18 @@ def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> Camp
     return CampaignResult(results, {}, 0.0, tries, 0)
 
 
+def report_meta(finished: int, total: int) -> dict:
+    """What a ``--report`` adds to the run's metadata: how much of the run it shows."""
+    if finished == total:
+        text = f"all {total} experiments finished; written by `--report` from their results"
+        return {"report_only": text, "report_label": "report"}
+    text = (
+        f"{finished} of {total} experiments finished; written by `--report` without running "
+        "anything (the same command without `--report` resumes the run)"
+    )
+    return {"report_only": text, "report_label": "partial report"}
+
+
 class Progress:
     """One tqdm bar per arm: tries done (of an estimate), success rate, ETA."""
 

@@ -136,7 +136,8 @@ def _run_lines(run: dict) -> list[str]:
     versions = ", ".join(f"{k} {v}" for k, v in run.get("versions", {}).items())
     physics = run.get("config", {}).get("physics")
     partial = run.get("report_only")
-    lines = [f"* **partial report:** {partial}"] if partial else []
+    label = run.get("report_label", "partial report")
+    lines = [f"* **{label}:** {partial}"] if partial else []
     ended = "report written" if partial else "finished"
     if partial:
         wall = f"* wall time: {run['experiment_wall_s']} s summed over the finished experiments"

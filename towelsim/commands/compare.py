@@ -86,15 +86,11 @@ def config_from_args(args: argparse.Namespace):
 def _report_only(cfg, specs, out: Path) -> int:
     """``--report``: the comparison of the experiments finished so far; nothing runs."""
     from towelsim import checkpoint
-    from towelsim.campaign import RUN_FILE, read_finished
+    from towelsim.campaign import RUN_FILE, read_finished, report_meta
 
     outcome = read_finished("compare", specs, out)
     meta = {k: v for k, v in checkpoint.read_json(out / RUN_FILE).items() if k != "identity"}
-    meta["report_only"] = (
-        f"{len(outcome.results)} of {len(specs)} experiments finished; written by "
-        "`--report` without running anything (the same command without `--report` "
-        "resumes the run)"
-    )
+    meta.update(report_meta(len(outcome.results), len(specs)))
     data = write_outputs(cfg, specs, outcome, out, meta)
     for row in data["planners"]:
         print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
@@ -115,6 +111,14 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
     data["not_finished"] = [s.key for s in specs if s.key not in outcome.results]
     if any(r["tries"] for r in data["planners"]):
         data["figure"] = figures.comparison(data, out / "compare.png").name
+    entries = [  # in the order of the specs: pile 1 of every planner first
+        {**g, "label": f"{s.planner}, pile {s.experiment}"}
+        for s in specs
+        if s.key in outcome.results
+        for g in outcome.results[s.key].gallery
+    ]
+    gallery = figures.gallery(entries, out, out / "gallery.png", per_outcome=4)
+    data["gallery"] = gallery.name if gallery is not None else None
     write_text(out / "compare.json", json.dumps(data, indent=1) + "\n")
     write_text(out / "compare.md", markdown(data))
     return data
@@ -171,7 +175,7 @@ def markdown(data: dict) -> str:
     cfg, run = data["config"], data["run"]
     lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]
     if run.get("report_only"):
-        lines += [f"**partial report:** {run['report_only']}.", ""]
+        lines += [f"**{run.get('report_label', 'partial report')}:** {run['report_only']}.", ""]
     lines += [
         f"* protocol: {cfg['tries']} tries per planner in piles of {cfg['tries_per_pile']} "
         f"tries ({cfg['towels']} {cfg['towel']} towels on the {cfg['scene']}, refilled when "
@@ -203,8 +207,9 @@ def markdown(data: dict) -> str:
     if data["errors"]:
         lines += ["", "Experiments that failed:", ""]
         lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]
-    if data.get("figure"):
-        lines += ["", f"![{data['figure']}]({data['figure']})"]
+    for name in (data.get("figure"), data.get("gallery")):
+        if name:
+            lines += ["", f"![{name}]({name})"]
     missing = [k for k in data.get("not_finished", []) if k not in data["errors"]]
     if missing:
         shown = ", ".join(f"`{k}`" for k in missing[:12]) + (", …" if len(missing) > 12 else "")

@@ -116,15 +116,11 @@ def run(args: argparse.Namespace) -> int:
 def _report_only(cfg, specs, out: Path) -> int:
     """``--report``: the outputs of the experiments finished so far; nothing runs."""
     from towelsim import checkpoint
-    from towelsim.campaign import RUN_FILE, read_finished
+    from towelsim.campaign import RUN_FILE, read_finished, report_meta
 
     outcome = read_finished("reproduce", specs, out)
     meta = {k: v for k, v in checkpoint.read_json(out / RUN_FILE).items() if k != "identity"}
-    meta["report_only"] = (
-        f"{len(outcome.results)} of {len(specs)} experiments finished; written by "
-        "`--report` without running anything (the same command without `--report` "
-        "resumes the run)"
-    )
+    meta.update(report_meta(len(outcome.results), len(specs)))
     summary = write_outputs(cfg, specs, outcome, out, meta)
     print(summary["headline"])
     print(f"{meta['report_only']} -> {out}")
