@@ -59,13 +59,16 @@ def run(args: argparse.Namespace) -> int:
     outcome = run_campaign(
         "compare", specs, args.out, meta, args.workers, args.executor, not args.quiet
     )
-    data = write_outputs(cfg, specs, outcome, args.out, meta)
+    _print(write_outputs(cfg, specs, outcome, args.out, meta))
+    print(f"-> {args.out}")
+    return 1 if outcome.errors else 0
+
+
+def _print(data: dict) -> None:
     for row in data["planners"]:
         print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
     for pair in data["differences"]:
         print(f"{pair['b']} - {pair['a']}: {pair['paired_text']}")
-    print(f"-> {args.out}")
-    return 1 if outcome.errors else 0
 
 
 def config_from_args(args: argparse.Namespace):
@@ -91,15 +94,14 @@ def _report_only(cfg, specs, out: Path) -> int:
     outcome = read_finished("compare", specs, out)
     meta = {k: v for k, v in checkpoint.read_json(out / RUN_FILE).items() if k != "identity"}
     meta.update(report_meta(len(outcome.results), len(specs)))
-    data = write_outputs(cfg, specs, outcome, out, meta)
-    for row in data["planners"]:
-        print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
+    _print(write_outputs(cfg, specs, outcome, out, meta))
     print(f"{meta['report_only']} -> {out}")
     return 0
 
 
 def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
-    """``compare.json`` and ``compare.md``; returns the comparison as data."""
+    """``compare.json``, ``compare.md``, ``compare.png`` and ``gallery.png``; returns the
+    comparison as data."""
     from towelsim import figures
     from towelsim.report import write_text
     from towelsim.run_info import now
