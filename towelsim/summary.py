@@ -41,7 +41,7 @@ def _table_entry(results, arm: str, number: int, paper) -> dict:
     counts = total(gn_counts(r.records) for r in mine)
     return {
         "table": number,
-        "setting": report.setting_text(mine[0].spec, paper) if mine else "",
+        "setting": report.setting_text(mine[0].spec if mine else None, paper),
         "experiments": len(mine),
         "gn": counts.as_tuple(),
         "tries": counts.tries,
