@@ -158,6 +158,16 @@ def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> Camp
     return CampaignResult(results, {}, 0.0, tries, 0)
 
 
+def read_for_report(kind: str, specs: list[ExperimentSpec], run_dir: Path):
+    """What ``--report`` writes from: the finished experiments (:func:`read_finished`) and
+    the run's metadata, with how much of the run the report shows."""
+    outcome = read_finished(kind, specs, run_dir)
+    saved = checkpoint.read_json(Path(run_dir) / RUN_FILE)
+    meta = {k: v for k, v in saved.items() if k != "identity"}
+    meta.update(report_meta(len(outcome.results), len(specs)))
+    return outcome, meta
+
+
 def report_meta(finished: int, total: int) -> dict:
     """What a ``--report`` adds to the run's metadata: how much of the run it shows."""
     if finished == total:

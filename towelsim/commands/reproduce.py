@@ -115,12 +115,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _report_only(cfg, specs, out: Path) -> int:
     """``--report``: the outputs of the experiments finished so far; nothing runs."""
-    from towelsim import checkpoint
-    from towelsim.campaign import RUN_FILE, read_finished, report_meta
+    from towelsim.campaign import read_for_report
 
-    outcome = read_finished("reproduce", specs, out)
-    meta = {k: v for k, v in checkpoint.read_json(out / RUN_FILE).items() if k != "identity"}
-    meta.update(report_meta(len(outcome.results), len(specs)))
+    outcome, meta = read_for_report("reproduce", specs, out)
     summary = write_outputs(cfg, specs, outcome, out, meta)
     print(summary["headline"])
     print(f"{meta['report_only']} -> {out}")
