@@ -184,3 +184,44 @@ def test_a_pinched_fold_carries_the_grip_force():
     assert result.gn == 1
     grip = m.actuator_forcerange[scene.robot.gripper_actuator, 1]  # 20 N
     assert np.all(held[-1] >= 0.5 * grip), held[-1]
+
+
+def test_a_grasp_deep_on_the_near_side_of_the_basket_is_planned_from_the_bottom():
+    # Chosen at the pre-grasp, the arm branch's forearm meets the near rim on the way down
+    # (experiments/results/basket_reach); chosen at the grasp pose, the path clears it.
+    scene = TowelScene(SceneConfig(scene="basket", num_towels=0, robot=True))
+    picker = Picker(scene)
+    target = grasp_pose([0.0, -0.12, 0.04], DOWN, ACROSS)
+    q0 = picker.robot.arm_q(scene.data)
+    old, why = picker._plan_from_pre_grasp(target, q0)
+    assert old is None and "descent collides" in why and "forearm" in why
+    plan, why = picker._plan(target)
+    assert plan is not None, why
+    path = plan["descend"]
+    assert all(not picker.ik.collisions(q) for q in path)
+    np.testing.assert_allclose(plan["pre"], path[0])
+    start, end = picker.ik.forward(path[0]), picker.ik.forward(path[-1])
+    np.testing.assert_allclose(end.position, [0.0, -0.12, 0.04], atol=2e-3)
+    np.testing.assert_allclose(start.position, [0.0, -0.12, 0.04 + 0.10], atol=2e-3)
+    assert abs(end.rotation[:, 0] @ ACROSS) > 0.999  # fingers close across, either way round
+    np.testing.assert_allclose(picker.ik.forward(plan["lift"][0]).position, end.position, atol=2e-3)
+
+
+def test_where_the_first_plan_works_it_is_the_plan():
+    # The fallback must leave every grasp that was executable as it was (same joint path).
+    scene = table_scene(0)
+    picker = Picker(scene)
+    target = grasp_pose([0.05, 0.02, TABLE + 0.01], DOWN, ACROSS)
+    first, _ = picker._plan_from_pre_grasp(target, picker.robot.arm_q(scene.data))
+    plan, _ = picker._plan(target)
+    for key in ("pre", "descend", "lift"):
+        np.testing.assert_array_equal(plan[key], first[key])
+
+
+def test_the_reach_map_writes_its_summary_and_figure(tmp_path):
+    from towelsim.experiments import basket_reach
+
+    args = ["--nx", "2", "--ny", "2", "--angles", "1", "--heights", "0.14", "--out", str(tmp_path)]
+    assert basket_reach.main(args) == 0
+    assert "| 14 cm | Picker |" in (tmp_path / "summary.md").read_text()
+    assert (tmp_path / "reach.png").stat().st_size > 0

@@ -5,7 +5,9 @@ The phases follow the paper's Figure 1e–j:
 1. **pre-grasp** (1e): IK to a pose ``pre_grasp_height`` above the grasp along the approach
    axis, the gripper opened to the grasp's width (30 mm by default). Nothing touches cloth
    here, so the arm is moved *kinematically* (teleported, at rest) — unless it would touch
-   a towel, in which case the try is classified ``unreachable``.
+   a towel, in which case the try is classified ``unreachable``. The arm branch is chosen
+   at the pre-grasp; if the descent on it would touch the scene, it is chosen at the grasp
+   pose and the path planned upward instead (:meth:`Picker._plan`).
 2. **descend** (1f): straight line to the grasp pose, ``depth`` below the planner's grasp
    point so the pads straddle the wrinkle; simulated (with ``approach_clearance`` set, only
    from a few centimetres above the cloth: the stretch through free air is kinematic).
@@ -194,8 +196,23 @@ class Picker:
         return p + depth * a
 
     def _plan(self, target: TcpPose) -> tuple[dict | None, str]:
-        pre = pre_grasp(target, self.cfg.pre_grasp_height)
+        """Joint paths of the pre-grasp, the descent and the lift, or why there are none.
+
+        The arm branch is chosen at the pre-grasp first. If that branch cannot make the
+        descent without touching the scene, the branch is chosen at the grasp pose instead
+        and the path is planned upward from there: deep in the basket, the forearm of the
+        pre-grasp's branch meets the near wall on the way down, while the branch chosen at
+        the bottom clears it (``experiments/results/basket_reach``)."""
         q0 = self.robot.arm_q(self.scene.data)
+        plan, why = self._plan_from_pre_grasp(target, q0)
+        if plan is None and not why.startswith("pre-grasp:"):
+            upward, _ = self._plan_from_grasp(target, q0)
+            if upward is not None:
+                return upward, ""
+        return plan, why
+
+    def _plan_from_pre_grasp(self, target: TcpPose, q0: np.ndarray) -> tuple[dict | None, str]:
+        pre = pre_grasp(target, self.cfg.pre_grasp_height)
         first = self.ik.solve(pre, q0, symmetric=True)
         if not first.reachable:
             return None, f"pre-grasp: {first.reason}"
@@ -208,11 +225,32 @@ class Picker:
             return None, f"descent blocked at waypoint {descend.failed_at}"
         if descend.collisions:
             return None, f"descent collides: {descend.collisions[0]}"
+        return self._with_lift(target, first.q, descend.q)
+
+    def _plan_from_grasp(self, target: TcpPose, q0: np.ndarray) -> tuple[dict | None, str]:
+        bottom = self.ik.solve(target, q0, symmetric=True)
+        if not bottom.reachable:
+            return None, f"grasp pose: {bottom.reason}"
+        if bottom.collisions:
+            return None, f"grasp pose collides: {bottom.collisions[0]}"
+        if self._flipped(bottom, target):
+            target = target.flipped()
+        up = self.ik.linear_path(target, pre_grasp(target, self.cfg.pre_grasp_height), bottom.q)
+        if not up.reachable:
+            return None, f"path up blocked at waypoint {up.failed_at}"
+        if up.collisions:
+            return None, f"path up collides: {up.collisions[0]}"
+        descend = up.q[::-1].copy()
+        return self._with_lift(target, descend[0], descend)
+
+    def _with_lift(
+        self, target: TcpPose, q_pre: np.ndarray, descend: np.ndarray
+    ) -> tuple[dict | None, str]:
         top = TcpPose(target.position - self.cfg.lift_height * target.approach, target.rotation)
-        lift = self.ik.linear_path(target, top, descend.q[-1])
+        lift = self.ik.linear_path(target, top, descend[-1])
         if not lift.reachable:
             return None, f"lift blocked at waypoint {lift.failed_at}"
-        return {"pre": first.q, "descend": descend.q, "lift": lift.q}, ""
+        return {"pre": q_pre, "descend": descend, "lift": lift.q}, ""
 
     def _flipped(self, result, pose: TcpPose) -> bool:
         """Did the symmetric IK choose the grasp with the fingers swapped?"""

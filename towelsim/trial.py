@@ -3,6 +3,11 @@
 ``run_tries`` drives a pile through several tries and appends one JSON line per try to a
 file as it goes (flushed), so an interrupted run loses nothing already done.
 
+A grasp the arm cannot execute (out of reach, or touching the basket on the way down) is
+not a try: a real cell's motion planner rejects it before the arm moves. The runner then
+asks the planner again, without the rejected spot (:class:`ReplanConfig`), and only the
+grasp that is executed is scored; ``TryRecord.replans`` counts the rejected ones.
+
 ``TrialRunner.rng`` (the camera noise) is the runner's only random state; ``rng_state`` and
 ``set_rng_state`` give it as JSON-ready data, so a checkpoint of the scene (``scene.save``)
 and of this state continues a run bit for bit (``towelsim.experiment``).
@@ -19,11 +24,39 @@ from pathlib import Path
 import numpy as np
 
 from towelsim import planners
+from towelsim.errors import ConfigError
 from towelsim.grasp import Picker, PickResult
 from towelsim.outcome import Failure
 from towelsim.outputs import jsonable
 from towelsim.scene import TowelScene
 from towelsim.sensor import D435, D435Config
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplanConfig:
+    """What a try does when the planner's grasp cannot be executed (``unreachable``).
+
+    The paper does not say; its robot picks from a basket whose walls a top-down gripper
+    cannot go down beside. Without replanning, a towel lying against a wall makes the
+    planners choose the same spot try after try. So the points within
+    ``exclusion_radius`` of the rejected grasp's approach axis are removed from the cloud
+    and the planner is asked again, at most ``max_replans`` times. 5 cm is half the width
+    of the gripper's palm: the next grasp is at least that far from the rejected one.
+
+    Attributes:
+        max_replans: grasps the planner may be asked for after the first (0: none).
+        exclusion_radius: metres around each rejected grasp's approach axis.
+    """
+
+    max_replans: int = 4
+    exclusion_radius: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.max_replans < 0 or self.exclusion_radius <= 0:
+            raise ConfigError(
+                "ReplanConfig needs max_replans >= 0 and exclusion_radius > 0, got "
+                f"{self.max_replans} and {self.exclusion_radius}"
+            )
 
 
 @dataclasses.dataclass
@@ -47,6 +80,8 @@ class TryRecord:
     sim_time_s: float
     wall_s: float
     detail: str = ""
+    #: grasps planned and rejected as unreachable before the one scored (ReplanConfig)
+    replans: int = 0
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), default=jsonable)
@@ -62,6 +97,7 @@ class TrialRunner:
         camera: D435Config | None = None,
         rng: np.random.Generator | None = None,
         picker: Picker | None = None,
+        replan: ReplanConfig | None = None,
     ):
         self.scene = scene
         self.planner_name = planner_name
@@ -69,6 +105,7 @@ class TrialRunner:
         self.camera = D435(scene.model, camera)
         self.rng = rng if rng is not None else np.random.default_rng([scene.cfg.seed, 2])
         self.picker = picker or Picker(scene)
+        self.replan = replan or ReplanConfig()
         #: called as ``on_plan(index, cloud, camera, grasp)`` after planning (e.g. to keep
         #: pictures of the grasp); ``cloud`` is the ROI cloud in the camera frame
         self.on_plan: Callable | None = None
@@ -86,19 +123,34 @@ class TrialRunner:
         before = len(self.scene.in_pile)
         frame = self.camera.capture(self.scene.data, self.rng)
         cloud = frame.roi_cloud(self.scene.layout.roi)
-        tp = time.perf_counter()
-        grasp = self.planner.plan(cloud, frame.camera)
-        plan_ms = 1e3 * (time.perf_counter() - tp)
-        if self.on_plan is not None:
-            self.on_plan(index, cloud, frame.camera, grasp)
-        if not grasp.ok:
-            result = PickResult(0, [], Failure.NO_GRASP, detail=grasp.reason)
-            grasp_dict, reason = None, grasp.reason
-        else:
+        plan_ms, rejected = 0.0, []
+        while True:
+            tp = time.perf_counter()
+            grasp = self.planner.plan(cloud, frame.camera)
+            plan_ms += 1e3 * (time.perf_counter() - tp)
+            if not grasp.ok:
+                break
             result = self.picker.pick(
                 grasp.position, grasp.approach, grasp.closing_direction(), grasp.width
             )
+            if result.failure is not Failure.UNREACHABLE:
+                break
+            rejected.append((grasp, cloud, result.detail))
+            if len(rejected) > self.replan.max_replans:
+                break
+            cloud = without_axis(cloud, frame.camera, grasp, self.replan.exclusion_radius)
+        if grasp.ok and result.failure is not Failure.UNREACHABLE:
             grasp_dict, reason = grasp.to_dict(), None
+        elif rejected:  # no executable grasp: the last rejected one is the try's grasp
+            grasp, cloud, why = rejected[-1]
+            detail = why if len(rejected) == 1 else f"{len(rejected)} grasps unreachable: {why}"
+            result = PickResult(0, [], Failure.UNREACHABLE, detail=detail)
+            grasp_dict, reason = grasp.to_dict(), None
+        else:
+            result = PickResult(0, [], Failure.NO_GRASP, detail=grasp.reason)
+            grasp_dict, reason = None, grasp.reason
+        if self.on_plan is not None:
+            self.on_plan(index, cloud, frame.camera, grasp)
         return TryRecord(
             try_index=index,
             seed=self.scene.cfg.seed,
@@ -117,7 +169,17 @@ class TrialRunner:
             sim_time_s=round(result.sim_time_s, 3),
             wall_s=round(time.perf_counter() - t0, 3),
             detail=result.detail,
+            replans=len(rejected) - (result.failure is Failure.UNREACHABLE),
         )
+
+
+def without_axis(cloud: np.ndarray, camera, grasp, radius: float) -> np.ndarray:
+    """``cloud`` (camera frame) without the points within ``radius`` of the grasp's approach
+    axis (a line through ``grasp.position`` along ``grasp.approach``, in the world)."""
+    rel = camera.to_world(cloud) - grasp.position
+    along = rel @ grasp.approach
+    off_axis = np.linalg.norm(rel - along[:, None] * grasp.approach, axis=1)
+    return cloud[off_axis >= radius]
 
 
 def run_tries(
