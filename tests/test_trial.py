@@ -89,3 +89,12 @@ def test_without_replans_an_unreachable_grasp_ends_the_try_as_before(flat_towel)
     record = runner(flat_towel, picker, max_replans=0).one_try(0)
     assert record.failure == "unreachable" and record.replans == 0
     assert len(picker.asked) == 1 and record.detail == "fence at x = inf"
+
+
+def test_replans_are_counted_in_the_reports_and_old_records_count_none():
+    from towelsim.tally import replan_counts, replans_text
+
+    records = [{"replans": 2}, {"replans": 0}, {}, {"replans": 1}]  # {}: before the field
+    counts = replan_counts(records)
+    assert counts == {"tries": 2, "grasps": 3}
+    assert replans_text(counts).startswith("2 tries replanned")

@@ -17,7 +17,14 @@ from pathlib import Path
 from towelsim import figures
 from towelsim.experiment import ExperimentResult
 from towelsim.stats import Interval, paired_difference, unpaired_difference, wilson
-from towelsim.tally import GNCounts, failure_counts, gn_counts, total
+from towelsim.tally import (
+    GNCounts,
+    failure_counts,
+    gn_counts,
+    replan_counts,
+    replans_text,
+    total,
+)
 
 CSV_FIELDS = (
     "experiment",
@@ -117,8 +124,9 @@ def table_markdown(number: int, results: list[ExperimentResult], paper, notes: l
         lines.append(_markdown_row(row))
     lines += [""] + [f"* {n}" for n in notes]
     if results:
-        failures = failure_counts([r for res in results for r in res.records])
-        lines.append(f"* failure classes: {classes_text(failures)}")
+        records = [r for res in results for r in res.records]
+        lines.append(f"* failure classes: {classes_text(failure_counts(records))}")
+        lines.append(f"* {replans_text(replan_counts(records))}")
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from towelsim import report
 from towelsim.run_info import now
 from towelsim.stats import Interval, unpaired_difference, wilson
-from towelsim.tally import failure_counts, gn_counts, timings, total
+from towelsim.tally import failure_counts, gn_counts, replan_counts, replans_text, timings, total
 
 UNTIL_EMPTY_TABLES = (1, 2, 3, 4)
 
@@ -25,6 +25,7 @@ def summary_data(cfg, outcome, arms: dict[str, int], papers: dict, meta: dict, f
         },
         "tables": tables,
         "failures": failure_counts(records),
+        "replans": replan_counts(records),
         "timings": timings(records),
         "errors": outcome.errors,
         "figures": list(figures),
@@ -123,6 +124,7 @@ def summary_markdown(data: dict) -> str:
     lines += [""] + _overall_lines(data) + _five_six_lines(data)
     lines += ["## Failure classes and speed", ""]
     lines.append(f"* failure classes: {report.classes_text(data['failures'])}")
+    lines.append(f"* {replans_text(data['replans'])}")
     lines += _timing_lines(data)
     if data["errors"]:
         lines += ["", "## Experiments that failed", ""]

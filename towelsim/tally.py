@@ -50,6 +50,20 @@ def failure_counts(records: list[dict]) -> dict[str, int]:
     return dict(collections.Counter(r["failure"] for r in records).most_common())
 
 
+def replan_counts(records: list[dict]) -> dict[str, int]:
+    """Tries that asked the planner again around an unreachable grasp, and the grasps
+    rejected in all (``TryRecord.replans``; absent in records older than it: 0)."""
+    replans = [r.get("replans", 0) for r in records]
+    return {"tries": sum(n > 0 for n in replans), "grasps": sum(replans)}
+
+
+def replans_text(counts: dict[str, int]) -> str:
+    return (
+        f"{counts['tries']} tries replanned around an unreachable grasp "
+        f"({counts['grasps']} grasps rejected before the one executed or scored)"
+    )
+
+
 def timings(records: list[dict]) -> dict[str, float]:
     """Median wall seconds per try and median planner latency (ms)."""
     if not records:

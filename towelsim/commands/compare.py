@@ -127,7 +127,7 @@ def comparison(cfg, results) -> dict:
     """Each planner's rate and GN shares; every pairwise difference, paired by pile."""
     from towelsim import report
     from towelsim.stats import unpaired_difference, wilson
-    from towelsim.tally import failure_counts, gn_counts, timings, total
+    from towelsim.tally import failure_counts, gn_counts, replan_counts, timings, total
 
     rows = []
     for planner in cfg.planners:
@@ -148,6 +148,7 @@ def comparison(cfg, results) -> dict:
                 "success_text": ci.percent(),
                 "refills": sum(res.refills for res in mine),
                 "failures": failure_counts(records),
+                "replans": replan_counts(records),
                 "timings": timings(records),
             }
         )
@@ -171,6 +172,8 @@ def comparison(cfg, results) -> dict:
 
 
 def markdown(data: dict) -> str:
+    from towelsim.tally import replans_text
+
     cfg, run = data["config"], data["run"]
     lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]
     if run.get("report_only"):
@@ -203,6 +206,8 @@ def markdown(data: dict) -> str:
         lines.append(f"| {p['b']} − {p['a']} | {p['paired_text']} | {p['unpaired_text']} |")
     lines += ["", "Failure classes:", ""]
     lines += [f"* {r['planner']}: {r['failures']}" for r in data["planners"]]
+    lines += ["", "Replanning around unreachable grasps:", ""]
+    lines += [f"* {r['planner']}: {replans_text(r['replans'])}" for r in data["planners"]]
     if data["errors"]:
         lines += ["", "Experiments that failed:", ""]
         lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]
