@@ -40,8 +40,9 @@ class ReplanConfig:
     cannot go down beside. Without replanning, a towel lying against a wall makes the
     planners choose the same spot try after try. So the points within
     ``exclusion_radius`` of the rejected grasp's approach axis are removed from the cloud
-    and the planner is asked again, at most ``max_replans`` times. 5 cm is half the width
-    of the gripper's palm: the next grasp is at least that far from the rejected one.
+    and the planner is asked again, at most ``max_replans`` times. The palm is 13 × 5 cm:
+    each new grasp lies at least its short side away from the rejected one, and four
+    replans reach past the 6.5 cm that the palm's long half needs from a wall.
 
     Attributes:
         max_replans: grasps the planner may be asked for after the first (0: none).
