@@ -72,3 +72,11 @@ def test_compare_runs_pile_by_pile_and_reports_the_finished_pairs(tmp_path):
 
 def test_compare_report_needs_a_run_with_the_same_arguments(tmp_path):
     assert _compare(tmp_path / "none", "--report") == 2
+
+
+def test_compare_stopped_by_its_time_limit_exits_3_with_a_partial_report(tmp_path):
+    argv = ["compare", "--planners", "highest_point,convex_wrinkle", "--tries", "1"]
+    argv += ["--tries-per-pile", "1", "--towels", "1", "--workers", "2", "--quiet"]
+    assert main([*argv, "--stop-after", "0", "--out", str(tmp_path)]) == 3
+    md = (tmp_path / "compare.md").read_text()
+    assert "stopped by --stop-after 0 s: 0 of 2 experiments finished" in md

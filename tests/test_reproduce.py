@@ -204,3 +204,47 @@ def test_report_writes_the_finished_experiments_and_runs_nothing(serial, tmp_pat
 def test_report_needs_a_run_with_the_same_arguments(serial, tmp_path):
     assert _reproduce(tmp_path / "empty", "--report") == 2  # no run.json there
     assert _reproduce(serial, "--experiments", "3", "--tries", "2", "--report") == 2
+
+
+def test_stop_after_zero_starts_no_try_and_writes_a_partial_report(tmp_path):
+    out = tmp_path / "stopped"
+    assert _reproduce(out, "--experiments", "2", "--tries", "2", "--stop-after", "0") == 3
+    assert not (out / "experiments").exists() or not any((out / "experiments").iterdir())
+    assert not (out / "tries.jsonl").exists() or not (out / "tries.jsonl").read_text()
+    summary = (out / "summary.md").read_text()
+    assert "**partial report:** stopped by --stop-after 0 s: 0 of 2 experiments" in summary
+
+
+def test_a_run_stopped_by_its_time_limit_resumes_with_the_same_results(
+    serial, tmp_path, monkeypatch
+):
+    import itertools
+
+    from towelsim import experiment
+
+    # A clock that passes the deadline after the first try of the first experiment: checked
+    # once before its pile is built and once before each try.
+    ticks = itertools.chain([0.0, 0.0], itertools.repeat(1e12))
+    monkeypatch.setattr(experiment, "_now", lambda: next(ticks))
+    args = ["--experiments", "2", "--tries", "2", "--workers", "1"]
+    assert _reproduce(tmp_path, *args, "--stop-after", "1") == 3
+    monkeypatch.undo()
+    saved = tmp_path / "experiments" / "table_6_e01"
+    assert _next_try(saved / "checkpoint.json") == 1 and not (saved / "result.json").exists()
+    assert not (tmp_path / "experiments" / "table_6_e02").exists()  # never begun
+    assert "stopped by --stop-after 1 s: 0 of 2" in (tmp_path / "summary.md").read_text()
+
+    assert _reproduce(tmp_path, *args) == 0
+    assert _outcomes(tmp_path) == _outcomes(serial)
+    lines = [json.loads(x) for x in (tmp_path / "tries.jsonl").read_text().splitlines()]
+    assert [(r["experiment"], r["try_index"]) for r in lines] == [(1, 0), (1, 1), (2, 0), (2, 1)]
+
+
+def test_a_duration_is_read_in_seconds_minutes_or_hours():
+    import argparse
+
+    from towelsim.commands import duration
+
+    assert [duration(t) for t in ("45", "45s", "1.5m", "2h")] == [45.0, 45.0, 90.0, 7200.0]
+    with pytest.raises(argparse.ArgumentTypeError):
+        duration("two hours")

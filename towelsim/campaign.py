@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from towelsim import checkpoint, piles
-from towelsim.errors import ConfigError
+from towelsim.errors import ConfigError, RunStopped
 from towelsim.executors import run_all
 from towelsim.experiment import LOG, ExperimentResult, experiment_dir
 from towelsim.study import FIXED_TRIES, ExperimentSpec
@@ -31,13 +31,15 @@ RUN_FILE = "run.json"
 
 @dataclasses.dataclass
 class CampaignResult:
-    """Results by experiment key; failed experiments with their error message."""
+    """Results by experiment key; failed experiments with their error message; the
+    experiments a time limit stopped (checkpointed, not finished)."""
 
     results: dict[str, ExperimentResult]
     errors: dict[str, str]
     wall_s: float
     resumed_tries: int
     dropped_log_lines: int
+    stopped: list[str] = dataclasses.field(default_factory=list)
 
 
 def identity(kind: str, specs: list[ExperimentSpec]) -> dict:
@@ -104,27 +106,34 @@ def run_campaign(
     workers: int = 1,
     executor: str = "process",
     progress: bool = True,
+    deadline: float | None = None,
 ) -> CampaignResult:
-    """Run (or resume) every experiment of ``specs`` in ``run_dir``."""
+    """Run (or resume) every experiment of ``specs`` in ``run_dir``; after ``deadline``
+    (``time.time()``) no try starts, and the experiments not finished are listed in
+    ``stopped``."""
     run_dir = Path(run_dir)
     try:
         with checkpoint.exclusive(run_dir, wait=False):
-            return _run_locked(kind, specs, run_dir, meta, workers, executor, progress)
+            return _run_locked(kind, specs, run_dir, meta, workers, executor, progress, deadline)
     except BlockingIOError:
         raise ConfigError(f"{run_dir} is in use by another running towelsim process") from None
 
 
-def _run_locked(kind, specs, run_dir, meta, workers, executor, progress) -> CampaignResult:
+def _run_locked(
+    kind, specs, run_dir, meta, workers, executor, progress, deadline
+) -> CampaignResult:
     claim_run_dir(run_dir, identity(kind, specs), meta)
     piles.mark_shared(run_dir, specs)
     dropped = checkpoint.repair_log(run_dir / LOG, run_dir / "experiments")
     done = {s.key: checkpoint.committed_tries(experiment_dir(run_dir, s)) for s in specs}
     bars = Progress(specs, done, enabled=progress)
     t0 = time.perf_counter()
-    results, errors = {}, {}
+    results, errors, stopped = {}, {}, []
     try:
-        for spec, outcome in run_all(specs, run_dir, workers, executor, bars.on_try):
-            if isinstance(outcome, Exception):
+        for spec, outcome in run_all(specs, run_dir, workers, executor, bars.on_try, deadline):
+            if isinstance(outcome, RunStopped):
+                stopped.append(spec.key)
+            elif isinstance(outcome, Exception):
                 errors[spec.key] = f"{type(outcome).__name__}: {outcome}"
             else:
                 results[spec.key] = outcome
@@ -135,7 +144,8 @@ def _run_locked(kind, specs, run_dir, meta, workers, executor, progress) -> Camp
             s.key for s in specs if (experiment_dir(run_dir, s) / checkpoint.RESULT).exists()
         }
         piles.release(run_dir, specs, finished)
-    return CampaignResult(results, errors, time.perf_counter() - t0, sum(done.values()), dropped)
+    wall = time.perf_counter() - t0
+    return CampaignResult(results, errors, wall, sum(done.values()), dropped, stopped)
 
 
 def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> CampaignResult:
@@ -158,18 +168,27 @@ def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> Camp
     return CampaignResult(results, {}, 0.0, tries, 0)
 
 
-def read_for_report(kind: str, specs: list[ExperimentSpec], run_dir: Path):
+def read_for_report(
+    kind: str, specs: list[ExperimentSpec], run_dir: Path, stopped_by: str | None = None
+):
     """What ``--report`` writes from: the finished experiments (:func:`read_finished`) and
-    the run's metadata, with how much of the run the report shows."""
+    the run's metadata, with how much of the run the report shows (and, after a run that
+    a time limit stopped, ``stopped_by`` says which)."""
     outcome = read_finished(kind, specs, run_dir)
     saved = checkpoint.read_json(Path(run_dir) / RUN_FILE)
     meta = {k: v for k, v in saved.items() if k != "identity"}
-    meta.update(report_meta(len(outcome.results), len(specs)))
+    meta.update(report_meta(len(outcome.results), len(specs), stopped_by))
     return outcome, meta
 
 
-def report_meta(finished: int, total: int) -> dict:
+def report_meta(finished: int, total: int, stopped_by: str | None = None) -> dict:
     """What a ``--report`` adds to the run's metadata: how much of the run it shows."""
+    if stopped_by is not None and finished < total:
+        text = (
+            f"stopped by {stopped_by}: {finished} of {total} experiments finished, the others "
+            "checkpointed (the same command resumes the run)"
+        )
+        return {"report_only": text, "report_label": "partial report"}
     if finished == total:
         text = f"all {total} experiments finished; written by `--report` from their results"
         return {"report_only": text, "report_label": "report"}

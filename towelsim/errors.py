@@ -35,3 +35,11 @@ class SimulationUnstableError(TowelsimError, RuntimeError):
         super().__init__(f"{message} (seed={seed}, reason={reason})")
         self.seed = seed
         self.reason = reason
+
+
+class RunStopped(TowelsimError):
+    """A run reached its time limit (``--stop-after``): no new try was started.
+
+    The experiment it names is checkpointed after its last finished try; the same command
+    resumes it.
+    """

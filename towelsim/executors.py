@@ -55,33 +55,35 @@ def run_all(
     workers: int = 1,
     executor: str = "process",
     on_try: Callable | None = None,
+    deadline: float | None = None,
 ) -> Iterator[tuple[ExperimentSpec, object]]:
     """Run every spec; yields ``(spec, ExperimentResult | Exception)`` as each ends.
 
     ``on_try((experiment key, record))`` is called in this process for every try (per
-    experiment only with Ray).
+    experiment only with Ray). After ``deadline`` (``time.time()``) no try starts: the
+    experiments still running or not begun yield :class:`~towelsim.errors.RunStopped`.
     """
     if executor not in EXECUTORS:
         raise ConfigError(f"unknown executor {executor!r}; choose from {EXECUTORS}")
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1, got {workers}")
     if executor == "ray":
-        return _ray(specs, run_dir, on_try)
+        return _ray(specs, run_dir, on_try, deadline)
     if workers == 1 or len(specs) <= 1:
-        return _serial(specs, run_dir, on_try)
-    return _pool(specs, run_dir, workers, on_try)
+        return _serial(specs, run_dir, on_try, deadline)
+    return _pool(specs, run_dir, workers, on_try, deadline)
 
 
-def _serial(specs, run_dir, on_try):
+def _serial(specs, run_dir, on_try, deadline):
     report = _Direct(on_try) if on_try else None
     for spec in specs:
         try:
-            yield spec, run_experiment(spec, run_dir, report)
+            yield spec, run_experiment(spec, run_dir, report, deadline)
         except Exception as err:  # noqa: BLE001 - reported per experiment, the run goes on
             yield spec, err
 
 
-def _pool(specs, run_dir, workers, on_try):
+def _pool(specs, run_dir, workers, on_try, deadline):
     from multiprocessing.managers import SyncManager
 
     context = multiprocessing.get_context("spawn")
@@ -93,7 +95,7 @@ def _pool(specs, run_dir, workers, on_try):
             min(workers, len(specs)), context, initializer=watch_parent
         )
         with pool:
-            futures = {pool.submit(run_experiment, s, run_dir, tries): s for s in specs}
+            futures = {pool.submit(run_experiment, s, run_dir, tries, deadline): s for s in specs}
             pending = set(futures)
             try:
                 while pending:
@@ -142,7 +144,7 @@ def _outcome(future):
         return err
 
 
-def _ray(specs, run_dir, on_try):
+def _ray(specs, run_dir, on_try, deadline):
     try:
         import ray
     except ImportError:
@@ -152,7 +154,7 @@ def _ray(specs, run_dir, on_try):
     if not ray.is_initialized():
         ray.init(ignore_reinit_error=True, log_to_driver=False)
     task = ray.remote(run_experiment)
-    refs = {task.remote(s, str(run_dir)): s for s in specs}
+    refs = {task.remote(s, str(run_dir), None, deadline): s for s in specs}
     pending = list(refs)
     while pending:
         done, pending = ray.wait(pending, num_returns=1)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from towelsim import checkpoint, piles
+from towelsim.errors import RunStopped
 from towelsim.study import FIXED_TRIES, ExperimentSpec
 
 #: name of the try log in a run directory
@@ -57,18 +58,24 @@ def experiment_dir(run_dir: Path, spec: ExperimentSpec) -> Path:
     return Path(run_dir) / "experiments" / spec.key
 
 
-def run_experiment(spec: ExperimentSpec, run_dir: Path, report=None) -> ExperimentResult:
+def run_experiment(
+    spec: ExperimentSpec, run_dir: Path, report=None, deadline: float | None = None
+) -> ExperimentResult:
     """Run (or resume, or just read back) one experiment; ``report.put(item)`` is told of
-    every try as ``(spec.key, record dict)``."""
+    every try as ``(spec.key, record dict)``.
+
+    With a ``deadline`` (``time.time()`` seconds), no try starts after it: the experiment
+    stops with :class:`~towelsim.errors.RunStopped`, checkpointed after its last try."""
     run_dir = Path(run_dir)
     exp_dir = experiment_dir(run_dir, spec)
     done = exp_dir / checkpoint.RESULT
     if done.exists():
         return ExperimentResult.from_dict(checkpoint.read_json(done))
+    _check_deadline(deadline, spec)  # not even a pile is built after it
     with checkpoint.exclusive(exp_dir):  # waits for a dying run still on this experiment
         if done.exists():
             return ExperimentResult.from_dict(checkpoint.read_json(done))
-        job = _Job(spec, run_dir, exp_dir, report)
+        job = _Job(spec, run_dir, exp_dir, report, deadline)
         try:
             result = job.run()
         finally:
@@ -80,10 +87,20 @@ def run_experiment(spec: ExperimentSpec, run_dir: Path, report=None) -> Experime
     return result
 
 
+def _now() -> float:
+    """The clock a deadline is read on (``time.time``: the same in every worker process)."""
+    return time.time()
+
+
+def _check_deadline(deadline: float | None, spec: ExperimentSpec, tries: int = 0) -> None:
+    if deadline is not None and _now() >= deadline:
+        raise RunStopped(f"{spec.key}: time limit reached after {tries} tries")
+
+
 class _Job:
     """The state of one running experiment."""
 
-    def __init__(self, spec: ExperimentSpec, run_dir: Path, exp_dir: Path, report):
+    def __init__(self, spec: ExperimentSpec, run_dir: Path, exp_dir: Path, report, deadline=None):
         from towelsim.grasp import Picker
         from towelsim.presets import get_preset
         from towelsim.scene import TowelScene, make_pile
@@ -91,6 +108,7 @@ class _Job:
 
         spec.validate()
         self.spec, self.exp_dir, self.report = spec, exp_dir, report
+        self.deadline = deadline
         self.run_dir = run_dir
         self.log = run_dir / LOG
         preset = get_preset(spec.physics)
@@ -126,6 +144,7 @@ class _Job:
 
     def run(self) -> ExperimentResult:
         while not self._finished():
+            _check_deadline(self.deadline, self.spec, len(self.result.records))
             refilled = self._refill_if_empty()
             record = json.loads(self.runner.one_try(len(self.result.records)).to_json())
             self._picture(record)

@@ -1,1 +1,41 @@
-"""Subcommands of the ``towelsim`` command line, one module each."""
+"""Subcommands of the ``towelsim`` command line, one module each; helpers they share."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import time
+
+#: exit status of a run that ``--stop-after`` stopped (the same command resumes it)
+STOPPED = 3
+
+_UNITS = {"s": 1, "m": 60, "h": 3600}
+
+
+def add_stop_after(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--stop-after",
+        metavar="DURATION",
+        type=duration,
+        default=None,
+        help="start no try after this long (e.g. 45m, 2h, 3600s): the experiments are "
+        "checkpointed, the outputs written as a partial report, the exit status is 3, and "
+        "the same command resumes (for a job with a time limit)",
+    )
+
+
+def duration(text: str) -> float:
+    """``'90m'``, ``'2h'``, ``'45s'`` or plain seconds, in seconds."""
+    match = re.fullmatch(r"\s*(\d+(?:\.\d*)?)\s*([smh]?)\s*", text)
+    if match is None:
+        raise argparse.ArgumentTypeError(f"a duration like 45m, 2h or 3600s, not {text!r}")
+    return float(match.group(1)) * _UNITS[match.group(2) or "s"]
+
+
+def deadline(seconds: float | None) -> float | None:
+    """The ``time.time()`` at which a run given ``--stop-after seconds`` starts no try."""
+    return None if seconds is None else time.time() + seconds
+
+
+def stop_text(seconds: float) -> str:
+    return f"--stop-after {seconds:g} s"

@@ -5,7 +5,8 @@ Tables 5–6; refilled when a pile empties). Pile *j* is the same seeded pile, w
 camera noise, for every planner, so each difference is paired by pile. Writes
 ``compare.md``, ``compare.json`` and ``tries.jsonl`` into ``--out``; resumable like
 ``towelsim reproduce``, and like it, ``--report`` runs nothing and writes the comparison of
-the piles finished so far (a long comparison, while it runs or after it stopped).
+the piles finished so far (a long comparison, while it runs or after it stopped), and
+``--stop-after`` ends it at a time limit with exit status 3, as there.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from towelsim import presets
+    from towelsim.commands import add_stop_after
     from towelsim.executors import EXECUTORS, default_workers
     from towelsim.layouts import LAYOUTS
     from towelsim.towels import TOWEL_KINDS
@@ -44,10 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="run nothing: write the comparison of the piles already finished in --out",
     )
+    add_stop_after(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     from towelsim.campaign import run_campaign
+    from towelsim.commands import STOPPED, deadline, stop_text
     from towelsim.experiments.protocols import compare_specs
     from towelsim.run_info import run_metadata
 
@@ -57,8 +61,18 @@ def run(args: argparse.Namespace) -> int:
         return _report_only(cfg, specs, args.out)
     meta = {**run_metadata(getattr(args, "_argv", None)), "config": dataclasses.asdict(cfg)}
     outcome = run_campaign(
-        "compare", specs, args.out, meta, args.workers, args.executor, not args.quiet
+        "compare",
+        specs,
+        args.out,
+        meta,
+        args.workers,
+        args.executor,
+        not args.quiet,
+        deadline(args.stop_after),
     )
+    if outcome.stopped:
+        _report_only(cfg, specs, args.out, stop_text(args.stop_after))
+        return STOPPED
     _print(write_outputs(cfg, specs, outcome, args.out, meta))
     print(f"-> {args.out}")
     return 1 if outcome.errors else 0
@@ -86,11 +100,11 @@ def config_from_args(args: argparse.Namespace):
     )
 
 
-def _report_only(cfg, specs, out: Path) -> int:
+def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
     """``--report``: the comparison of the experiments finished so far; nothing runs."""
     from towelsim.campaign import read_for_report
 
-    outcome, meta = read_for_report("compare", specs, out)
+    outcome, meta = read_for_report("compare", specs, out, stopped_by)
     _print(write_outputs(cfg, specs, outcome, out, meta))
     print(f"{meta['report_only']} -> {out}")
     return 0

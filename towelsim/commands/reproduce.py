@@ -7,7 +7,9 @@ numbers, ``summary.md`` / ``summary.json``, and the figures ``gn_distribution.pn
 ``success_per_experiment.png`` and ``gallery.png``. Interrupted and restarted with the
 same arguments and ``--out``, it resumes where it stopped; with ``--report`` added it runs
 nothing and writes the outputs of the experiments finished so far. Exit status 1 if an
-experiment failed (its error is in ``summary.md``), 2 for bad arguments.
+experiment failed (its error is in ``summary.md``), 2 for bad arguments, 3 when
+``--stop-after`` stopped it (the outputs are then a partial report; the same command
+resumes).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from towelsim import presets
+    from towelsim.commands import add_stop_after
     from towelsim.executors import EXECUTORS, default_workers
 
     parser.add_argument("--table", default="all", help="1..6, a comma list, or all (default)")
@@ -59,6 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run nothing: write the tables, figures and summary from the experiments "
         "already finished in --out (a long run, while it runs or after it stopped)",
     )
+    add_stop_after(parser)
 
 
 def parse_tables(text: str) -> tuple[int, ...]:
@@ -87,6 +91,7 @@ def config_from_args(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     from towelsim.campaign import run_campaign
+    from towelsim.commands import STOPPED, deadline, stop_text
     from towelsim.experiments.protocols import table_specs
     from towelsim.run_info import run_metadata
 
@@ -104,7 +109,11 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         executor=args.executor,
         progress=not args.quiet,
+        deadline=deadline(args.stop_after),
     )
+    if outcome.stopped:
+        _report_only(cfg, specs, args.out, stop_text(args.stop_after))
+        return STOPPED
     summary = write_outputs(cfg, specs, outcome, args.out, meta)
     print(summary["headline"])
     for key, error in outcome.errors.items():
@@ -113,11 +122,11 @@ def run(args: argparse.Namespace) -> int:
     return 1 if outcome.errors else 0
 
 
-def _report_only(cfg, specs, out: Path) -> int:
+def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
     """``--report``: the outputs of the experiments finished so far; nothing runs."""
     from towelsim.campaign import read_for_report
 
-    outcome, meta = read_for_report("reproduce", specs, out)
+    outcome, meta = read_for_report("reproduce", specs, out, stopped_by)
     summary = write_outputs(cfg, specs, outcome, out, meta)
     print(summary["headline"])
     print(f"{meta['report_only']} -> {out}")
