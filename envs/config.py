@@ -32,7 +32,7 @@ class TowelPickConfig:
         decimation: the observed depth is the D435 frame decimated by this factor (median
             of the valid pixels of each block, like librealsense's decimation filter); 1, 2,
             4 or 8, dividing both image sides. The cheap way to a small observation: the
-            sensor model renders only its two native modes.
+            sensor model renders only the D435's native modes.
         noise: apply the D435 noise model to the observed depth.
         observe_cloud: add ``"cloud"``, the organised camera-frame cloud, to the observation.
         observe_roi_mask: add ``"roi_mask"``, the pixels whose point lies in the ROI.
