@@ -113,11 +113,12 @@ def run(args: argparse.Namespace) -> int:
     )
     if outcome.stopped:
         _report_only(cfg, specs, args.out, stop_text(args.stop_after))
-        return STOPPED
-    summary = write_outputs(cfg, specs, outcome, args.out, meta)
-    print(summary["headline"])
+    else:
+        print(write_outputs(cfg, specs, outcome, args.out, meta)["headline"])
     for key, error in outcome.errors.items():
         print(f"experiment {key} failed: {error}")
+    if outcome.stopped:
+        return STOPPED
     print(f"-> {args.out}")
     return 1 if outcome.errors else 0
 
