@@ -248,3 +248,19 @@ def test_a_duration_is_read_in_seconds_minutes_or_hours():
     assert [duration(t) for t in ("45", "45s", "1.5m", "2h")] == [45.0, 45.0, 90.0, 7200.0]
     with pytest.raises(argparse.ArgumentTypeError):
         duration("two hours")
+
+
+def test_a_failed_experiment_is_named_at_once_and_the_run_goes_on(tmp_path, monkeypatch, capsys):
+    from towelsim import experiment
+
+    def broken(spec, run_dir, report=None, deadline=None):
+        if spec.experiment == 1:
+            raise RuntimeError("a MuJoCo fatal error, say")
+        return real(spec, run_dir, report, deadline)
+
+    real = experiment.run_experiment
+    monkeypatch.setattr("towelsim.executors.run_experiment", broken)
+    assert _reproduce(tmp_path, "--experiments", "2", "--tries", "1", "--workers", "1") == 1
+    err = capsys.readouterr().err
+    assert "experiment table_6_e01 failed: RuntimeError: a MuJoCo fatal error, say" in err
+    assert (tmp_path / "experiments" / "table_6_e02" / "result.json").exists()

@@ -329,3 +329,34 @@ def test_finger_forces_ignore_cloth_contacts_away_from_the_fingers():
     m, d = scene.model, scene.data
     assert any(c.flex[0] >= 0 or c.flex[1] >= 0 for c in d.contact[: d.ncon])
     np.testing.assert_array_equal(scene.robot.finger_normal_forces(m, d), [0.0, 0.0])
+
+
+def test_a_teleport_into_a_sleeping_towel_wakes_the_pile_and_forwards_again(monkeypatch):
+    # MuJoCo 4.0.1 stopped a 20-towel basket run with "mj_nc: contact 42 involves sleeping
+    # flex 0" in the forward pass after the gripper was teleported (Table 3 e01, try 29):
+    # the pass is made again with every tree woken, the sleep flag restored after.
+    import mujoco
+
+    model = R.robot_only_model("table", R.robot_config("table"), environment=False)
+    data = mujoco.MjData(model)
+    model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    calls = []
+    real = mujoco.mj_forward
+
+    def forward(m, d):
+        calls.append(bool(m.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)))
+        if len(calls) == 1:
+            raise mujoco.FatalError("mj_nc: contact 42 involves sleeping flex 0")
+        real(m, d)
+
+    monkeypatch.setattr(mujoco, "mj_forward", forward)
+    R.forward_after_teleport(model, data)
+    assert calls == [True, False]  # the second pass ran with sleep off: everything woken
+    assert model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)  # restored
+
+    def other(m, d):
+        raise mujoco.FatalError("mj_stackAlloc: out of memory")
+
+    monkeypatch.setattr(mujoco, "mj_forward", other)
+    with pytest.raises(mujoco.FatalError, match="out of memory"):
+        R.forward_after_teleport(model, data)

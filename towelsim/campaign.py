@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -135,6 +136,8 @@ def _run_locked(
                 stopped.append(spec.key)
             elif isinstance(outcome, Exception):
                 errors[spec.key] = f"{type(outcome).__name__}: {outcome}"
+                # at once, not only at the end: a long run may be killed before it ends
+                print(f"experiment {spec.key} failed: {errors[spec.key]}", file=sys.stderr)
             else:
                 results[spec.key] = outcome
             bars.experiment_done(spec, outcome)

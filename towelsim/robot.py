@@ -295,13 +295,13 @@ class RobotHandle:
         data.qpos[self.arm_qpos] = q
         data.qvel[self.arm_dof] = 0.0
         self.set_arm_target(data, q)
-        mujoco.mj_forward(model, data)
+        forward_after_teleport(model, data)
 
     def set_opening(self, model: mujoco.MjModel, data: mujoco.MjData, opening: float) -> None:
         """Teleport the fingers to an opening (m) at rest, the servo holding it."""
         opening = float(np.clip(opening, 0.0, MAX_OPENING))
         self._teleport_fingers(data, opening)
-        mujoco.mj_forward(model, data)
+        forward_after_teleport(model, data)
 
     def reset_home(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Arm in its stand-by pose and gripper at the keyframe's opening, at rest."""
@@ -363,6 +363,29 @@ class TcpPose:
     @property
     def approach(self) -> np.ndarray:
         return self.rotation[:, 2].copy()
+
+
+def forward_after_teleport(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """``mj_forward`` after the robot was teleported, waking the pile if it must.
+
+    A robot geom teleported into contact with a *sleeping* towel makes MuJoCo 4.0.1's
+    ``mj_forward`` stop with ``mj_nc: contact N involves sleeping flex K`` (a stepped contact
+    would have woken the towel). Then every sleeping tree is woken (sleep disabled for one
+    forward pass, which MuJoCo documents as waking them) and the pass is made again; the
+    pile may fall asleep again once it is still. Where no such contact arises, nothing
+    changes.
+    """
+    try:
+        mujoco.mj_forward(model, data)
+    except mujoco.FatalError as err:
+        if "sleeping" not in str(err):
+            raise
+        flags = model.opt.enableflags
+        model.opt.enableflags = flags & ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        try:
+            mujoco.mj_forward(model, data)
+        finally:
+            model.opt.enableflags = flags
 
 
 def grasp_pose(
