@@ -368,12 +368,12 @@ class TcpPose:
 def forward_after_teleport(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """``mj_forward`` after the robot was teleported, waking the pile if it must.
 
-    A robot geom teleported into contact with a *sleeping* towel makes MuJoCo 4.0.1's
-    ``mj_forward`` stop with ``mj_nc: contact N involves sleeping flex K`` (a stepped contact
-    would have woken the towel). Then every sleeping tree is woken (sleep disabled for one
-    forward pass, which MuJoCo documents as waking them) and the pass is made again; the
-    pile may fall asleep again once it is still. Where no such contact arises, nothing
-    changes.
+    After the gripper was teleported home above a sleeping 20-towel basket pile, MuJoCo
+    4.0.1's ``mj_forward`` stopped once with ``mj_nc: contact 42 involves sleeping flex 0``
+    (Table 3 e01, try 29; which contact it was is not known). Then every sleeping tree is
+    woken (sleep disabled for one forward pass, which MuJoCo documents as waking them) and
+    the pass is made again; the pile may fall asleep again once it is still. Where the
+    error does not arise, nothing changes.
     """
     try:
         mujoco.mj_forward(model, data)
