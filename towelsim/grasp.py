@@ -214,32 +214,24 @@ class Picker:
     def _plan_from_pre_grasp(self, target: TcpPose, q0: np.ndarray) -> tuple[dict | None, str]:
         pre = pre_grasp(target, self.cfg.pre_grasp_height)
         first = self.ik.solve(pre, q0, symmetric=True)
-        if not first.reachable:
-            return None, f"pre-grasp: {first.reason}"
-        if first.collisions:
-            return None, f"pre-grasp collides: {first.collisions[0]}"
+        if why := _pose_failure(first, "pre-grasp"):
+            return None, why
         if self._flipped(first, pre):
             pre, target = pre.flipped(), target.flipped()
         descend = self.ik.linear_path(pre, target, first.q)
-        if not descend.reachable:
-            return None, f"descent blocked at waypoint {descend.failed_at}"
-        if descend.collisions:
-            return None, f"descent collides: {descend.collisions[0]}"
+        if why := _path_failure(descend, "descent"):
+            return None, why
         return self._with_lift(target, first.q, descend.q)
 
     def _plan_from_grasp(self, target: TcpPose, q0: np.ndarray) -> tuple[dict | None, str]:
         bottom = self.ik.solve(target, q0, symmetric=True)
-        if not bottom.reachable:
-            return None, f"grasp pose: {bottom.reason}"
-        if bottom.collisions:
-            return None, f"grasp pose collides: {bottom.collisions[0]}"
+        if why := _pose_failure(bottom, "grasp pose"):
+            return None, why
         if self._flipped(bottom, target):
             target = target.flipped()
         up = self.ik.linear_path(target, pre_grasp(target, self.cfg.pre_grasp_height), bottom.q)
-        if not up.reachable:
-            return None, f"path up blocked at waypoint {up.failed_at}"
-        if up.collisions:
-            return None, f"path up collides: {up.collisions[0]}"
+        if why := _path_failure(up, "path up"):
+            return None, why
         descend = up.q[::-1].copy()
         return self._with_lift(target, descend[0], descend)
 
@@ -384,6 +376,24 @@ class Picker:
             self.cfg.gn.margin,
         )
         return [ids[k] for k in lifted]
+
+
+def _pose_failure(result, name: str) -> str:
+    """Why an IK result cannot start a path ("" if it can)."""
+    if not result.reachable:
+        return f"{name}: {result.reason}"
+    if result.collisions:
+        return f"{name} collides: {result.collisions[0]}"
+    return ""
+
+
+def _path_failure(path, name: str) -> str:
+    """Why a Cartesian path cannot be followed ("" if it can)."""
+    if not path.reachable:
+        return f"{name} blocked at waypoint {path.failed_at}"
+    if path.collisions:
+        return f"{name} collides: {path.collisions[0]}"
+    return ""
 
 
 def _classify(gn: int, pinched: bool) -> Failure:
