@@ -111,14 +111,12 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         deadline=deadline(args.stop_after),
     )
-    if outcome.stopped:
-        _report_only(cfg, specs, args.out, stop_text(args.stop_after))
-    else:
-        print(write_outputs(cfg, specs, outcome, args.out, meta)["headline"])
     for key, error in outcome.errors.items():
         print(f"experiment {key} failed: {error}")
     if outcome.stopped:
+        _report_only(cfg, specs, args.out, stop_text(args.stop_after))
         return STOPPED
+    print(write_outputs(cfg, specs, outcome, args.out, meta)["headline"])
     print(f"-> {args.out}")
     return 1 if outcome.errors else 0
 
