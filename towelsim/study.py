@@ -24,6 +24,11 @@ FIXED_TRIES = "fixed_tries"
 PROTOCOLS = (UNTIL_EMPTY, FIXED_TRIES)
 
 
+def experiment_key(arm: str, experiment: int) -> str:
+    """The id of experiment number ``experiment`` of ``arm``: ``table_3_e07``."""
+    return f"{arm}_e{experiment:02d}"
+
+
 @dataclasses.dataclass(frozen=True)
 class ExperimentSpec:
     """One experiment: a seeded pile and the tries made on it.
@@ -57,7 +62,7 @@ class ExperimentSpec:
     @property
     def key(self) -> str:
         """A file-name-safe id, unique within a run."""
-        return f"{self.arm}_e{self.experiment:02d}"
+        return experiment_key(self.arm, self.experiment)
 
     def validate(self) -> None:
         if self.protocol not in PROTOCOLS:

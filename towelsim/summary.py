@@ -155,6 +155,17 @@ def _run_lines(run: dict) -> list[str]:
         f"* git revision: `{run.get('git_revision')}`; physics preset: `{physics}`",
         f"* machine: {run.get('machine')}; {versions}",
         wall,
+        *_merged_lines(run.get("merged_from", [])),
+    ]
+
+
+def _merged_lines(sources: list[dict]) -> list[str]:
+    """Where the experiments copied by ``--merge-from`` were run, and by which code."""
+    return [
+        f"* merged from `{s['source']}` ({', '.join(s['experiments'])}): command "
+        f"`{s.get('command')}`, started {s.get('started_utc')}, git revision "
+        f"`{s.get('git_revision')}`, machine: {s.get('machine')}"
+        for s in sources
     ]
 
 

@@ -62,6 +62,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run nothing: write the tables, figures and summary from the experiments "
         "already finished in --out (a long run, while it runs or after it stopped)",
     )
+    parser.add_argument(
+        "--merge-from",
+        metavar="DIR",
+        type=Path,
+        action="append",
+        default=[],
+        help="first copy into --out the experiments of the run in DIR that belong to this "
+        "run (same specs and physics settings; repeatable), e.g. Tables 5-6 run elsewhere",
+    )
     add_stop_after(parser)
 
 
@@ -93,14 +102,19 @@ def run(args: argparse.Namespace) -> int:
     from towelsim.campaign import run_campaign
     from towelsim.commands import STOPPED, deadline, stop_text
     from towelsim.experiments.protocols import table_specs
+    from towelsim.merge import merged_from
     from towelsim.run_info import run_metadata
 
     cfg = config_from_args(args)
     specs = table_specs(cfg)
-    if args.report:
-        return _report_only(cfg, specs, args.out)
     meta = run_metadata(getattr(args, "_argv", None))
     meta["config"] = dataclasses.asdict(cfg)
+    if args.merge_from:
+        _merge(specs, args.out, meta, args.merge_from)
+    elif merged_from(args.out):  # a merged run resumed: its summary names the sources
+        meta["merged_from"] = merged_from(args.out)
+    if args.report:
+        return _report_only(cfg, specs, args.out)
     outcome = run_campaign(
         "reproduce",
         specs,
@@ -119,6 +133,15 @@ def run(args: argparse.Namespace) -> int:
     print(write_outputs(cfg, specs, outcome, args.out, meta)["headline"])
     print(f"-> {args.out}")
     return 1 if outcome.errors else 0
+
+
+def _merge(specs, out: Path, meta: dict, sources: list[Path]) -> None:
+    from towelsim.campaign import identity
+    from towelsim.merge import merge_runs, merged_from
+
+    report = merge_runs(out, identity("reproduce", specs), meta, sources)
+    print(f"merged into {out}: {report.text()}")
+    meta["merged_from"] = merged_from(out)
 
 
 def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
