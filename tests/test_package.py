@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -58,8 +59,16 @@ def _pip(*args: str) -> None:
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     """A wheel of this checkout, built without network (setuptools and wheel: test extra)."""
+    # Built from a copy without *.egg-info: a stale egg-info of an editable install lists
+    # files that a fresh clone's build would leave out, and so hides a missing package.
+    source = tmp_path_factory.mktemp("source")
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy2(ROOT / name, source / name)
+    skip = shutil.ignore_patterns("*.egg-info", "__pycache__", "build", "results")
+    for name in ("towelsim", "planners", "envs", "experiments", "assets"):
+        shutil.copytree(ROOT / name, source / name, ignore=skip)
     out = tmp_path_factory.mktemp("wheel")
-    _pip("wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT))
+    _pip("wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(source))
     return next(out.glob("towelsim-*.whl"))
 
 
@@ -72,6 +81,18 @@ def test_wheel_holds_assets_under_towelsim_only(wheel):
         assert f"towelsim/assets/{layout}/scene.xml" in names
         assert f"towelsim/assets/{layout}/{layout}.xml" in names
     assert "towelsim/planners/convex_wrinkle.py" in names
+
+
+@pytest.mark.slow
+def test_wheel_holds_every_package_of_the_checkout(wheel):
+    """Every folder with an ``__init__.py`` ships, so no subpackage is left out of a wheel."""
+    names = set(zipfile.ZipFile(wheel).namelist())
+    mapping = {"towelsim": "towelsim", "planners": "towelsim/planners", "envs": "towelsim/envs"}
+    mapping |= {"experiments": "towelsim/experiments", "assets": "towelsim/assets"}
+    for source, installed in mapping.items():
+        for init in (ROOT / source).rglob("__init__.py"):
+            relative = init.relative_to(ROOT / source).as_posix()
+            assert f"{installed}/{relative}" in names, f"{source}/{relative} is not in the wheel"
 
 
 @pytest.mark.slow
@@ -89,3 +110,14 @@ def test_assets_are_found_from_an_installed_wheel(wheel, tmp_path):
     )
     result = _python(code, tmp_path, env)
     assert result.returncode == 0, result.stderr
+    # every subcommand's module imports from the wheel, not only the package root
+    for command in ("scene", "plan", "pick", "reproduce", "compare"):
+        result = subprocess.run(
+            [sys.executable, "-m", "towelsim.cli", command, "--help"],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+        )
+        assert result.returncode == 0, f"towelsim {command} --help: {result.stderr[-1000:]}"
