@@ -7,6 +7,7 @@ into a third whose outputs must be those of both, and which must refuse what is 
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
@@ -91,3 +92,17 @@ def test_a_source_with_other_settings_or_in_use_is_refused(parts, tmp_path, caps
         assert _reproduce("5", tmp_path / "c", "--merge-from", str(five)) == 2
     assert "in use by a running towelsim process" in capsys.readouterr().err
     assert _reproduce("5", five, "--report", "--merge-from", str(five)) == 2
+
+
+def test_tries_of_another_mujoco_are_not_added_to_a_run(parts, tmp_path, capsys):
+    five, _ = parts
+    old = tmp_path / "old"
+    shutil.copytree(five, old)
+    run = json.loads((old / "run.json").read_text())
+    run["versions"]["mujoco"] = "0.0.1"
+    (old / "run.json").write_text(json.dumps(run))
+    assert _reproduce("5", tmp_path / "new", "--merge-from", str(old)) == 2
+    assert "made under MuJoCo 0.0.1" in capsys.readouterr().err
+    assert _reproduce("5", old) == 2  # resuming it here
+    assert "pip install mujoco==0.0.1" in capsys.readouterr().err
+    assert _reproduce("5", old, "--report") == 0  # reading it back runs nothing

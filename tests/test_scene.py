@@ -140,6 +140,15 @@ def test_saved_pile_refuses_another_config(tmp_path):
         other.load(tmp_path / "pile.npz")
 
 
+def test_saved_pile_of_another_mujoco_names_the_version(tmp_path, monkeypatch):
+    cfg = SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=1)
+    scene = TowelScene(cfg)
+    scene.save(tmp_path / "pile.npz")
+    monkeypatch.setattr(mujoco, "__version__", "0.0.1")
+    with pytest.raises(ConfigError, match=r"this is MuJoCo 0\.0\.1.*pip install mujoco=="):
+        scene.load(tmp_path / "pile.npz")
+
+
 def test_frozen_towel_holds_still_and_carries_the_towel_above():
     scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=3))
     scene.drop_all()

@@ -72,6 +72,21 @@ def claim_run_dir(run_dir: Path, ident: dict, meta: dict) -> bool:
     return False
 
 
+def check_mujoco(run_dir: Path, saved: dict, what: str = "resume it") -> None:
+    """Refuse to add tries made under another MuJoCo to a run (``saved``: its ``run.json``,
+    or a merge source's): a run's tries, and its saved piles and checkpoints, all come from
+    one MuJoCo version, the one ``run.json`` records. A run without that record passes."""
+    import mujoco
+
+    began = (saved.get("versions") or {}).get("mujoco")
+    if began and began != mujoco.__version__:
+        raise ConfigError(
+            f"{run_dir} was made under MuJoCo {began}, and this is MuJoCo {mujoco.__version__}; "
+            f"to {what}, use the same MuJoCo (pip install mujoco=={began}), or choose another "
+            "--out for a run under this one"
+        )
+
+
 def same_identity(saved: dict | None, ident: dict) -> bool:
     """The same experiments and presets, in any order: the order in which the experiments
     run (a choice of the protocol's code) does not change any of their results."""
@@ -124,6 +139,7 @@ def _run_locked(
     kind, specs, run_dir, meta, workers, executor, progress, deadline
 ) -> CampaignResult:
     claim_run_dir(run_dir, identity(kind, specs), meta)
+    check_mujoco(run_dir, checkpoint.read_json(run_dir / RUN_FILE))
     piles.mark_shared(run_dir, specs)
     dropped = checkpoint.repair_log(run_dir / LOG, run_dir / "experiments")
     done = {s.key: checkpoint.committed_tries(experiment_dir(run_dir, s)) for s in specs}

@@ -15,7 +15,9 @@ them all (``towelsim reproduce --merge-from DIR``):
   the same command can be run again (after the sources made progress) and nothing is
   copied twice; the experiment's lines of ``tries.jsonl`` and its gallery pictures come
   with it;
-* each source's command, revision, machine and dates are kept in ``run.json`` under
+* every source must have been made under the MuJoCo version of this run (``run.json``
+  records it): a run's tries all come from one MuJoCo;
+* each source's command, revision, machine, versions and dates are kept in ``run.json`` under
   ``merged_from`` and shown in ``summary.md``: the copied tries were made by that code.
 
 A source that a running towelsim process holds is refused: its checkpoints may be in the
@@ -36,7 +38,7 @@ from towelsim.experiment import LOG
 from towelsim.study import experiment_key
 
 MERGED = "merged_from"
-_SOURCE_META = ("command", "started_utc", "git_revision", "machine")
+_SOURCE_META = ("command", "started_utc", "git_revision", "machine", "versions")
 
 
 @dataclasses.dataclass
@@ -86,6 +88,8 @@ def _merge_one(run_dir: Path, ident: dict, source: Path) -> dict[str, int]:
         with checkpoint.exclusive(source, wait=False):
             saved = checkpoint.read_json(source / RUN_FILE)
             keys = _matching(ident, saved.get("identity", {}), source)
+            if keys:
+                _same_mujoco(source, saved, checkpoint.read_json(run_dir / RUN_FILE))
             copied = {}
             for key in keys:
                 theirs = checkpoint.committed_tries(source / "experiments" / key)
@@ -125,6 +129,18 @@ def _matching(ident: dict, theirs: dict, source: Path) -> list[str]:
             )
         keys.append(key)
     return keys
+
+
+def _same_mujoco(source: Path, theirs: dict, ours: dict) -> None:
+    """A run's tries all come from one MuJoCo version (``towelsim.campaign.check_mujoco``)."""
+    a = (theirs.get("versions") or {}).get("mujoco")
+    b = (ours.get("versions") or {}).get("mujoco")
+    if a and b and a != b:
+        raise ConfigError(
+            f"{source} was made under MuJoCo {a}, and this run under MuJoCo {b}; a run's tries "
+            f"all come from one MuJoCo: merge it into a run made under MuJoCo {a} "
+            f"(pip install mujoco=={a})"
+        )
 
 
 def _copy_experiment(source: Path, run_dir: Path, key: str) -> None:

@@ -324,9 +324,7 @@ class TowelScene:
         with np.load(path) as f:
             signature = str(f["signature"])
             if signature != self.signature():
-                raise ConfigError(
-                    f"{path}: saved for another scene ({signature}), not {self.signature()}"
-                )
+                raise ConfigError(_signature_mismatch(path, signature, self.signature()))
             # trees are saved awake (a pile is saved after settling, when none sleeps yet);
             # whether the pile may fall asleep is part of the state
             in_pile = [int(i) for i in f["in_pile"]]
@@ -596,3 +594,18 @@ def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
     info["total_wall_time"] = round(time.perf_counter() - wall, 3)
     scene.restore(scene.snapshot())
     return scene
+
+
+def _signature_mismatch(path, saved: str, ours: str) -> str:
+    """Why a saved state does not load here; a MuJoCo version alone is named as such."""
+    old = dict(part.split("=", 1) for part in saved.split("|")[1:] if "=" in part)
+    new = dict(part.split("=", 1) for part in ours.split("|")[1:] if "=" in part)
+    same_scene = saved.split("|")[0] == ours.split("|")[0]
+    differ = [k for k in new if old.get(k) != new[k]]
+    if same_scene and differ == ["mujoco"]:
+        return (
+            f"{path}: saved under MuJoCo {old.get('mujoco')}, and this is MuJoCo "
+            f"{new['mujoco']}; a saved state loads only under the MuJoCo that wrote it "
+            f"(pip install mujoco=={old.get('mujoco')} to go on from it)"
+        )
+    return f"{path}: saved for another scene ({saved}), not {ours}"
