@@ -104,5 +104,5 @@ def test_tries_of_another_mujoco_are_not_added_to_a_run(parts, tmp_path, capsys)
     assert _reproduce("5", tmp_path / "new", "--merge-from", str(old)) == 2
     assert "made under MuJoCo 0.0.1" in capsys.readouterr().err
     assert _reproduce("5", old) == 2  # resuming it here
-    assert "pip install mujoco==0.0.1" in capsys.readouterr().err
+    assert 'pip install -e . "mujoco==0.0.1"' in capsys.readouterr().err
     assert _reproduce("5", old, "--report") == 0  # reading it back runs nothing

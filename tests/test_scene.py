@@ -145,7 +145,7 @@ def test_saved_pile_of_another_mujoco_names_the_version(tmp_path, monkeypatch):
     scene = TowelScene(cfg)
     scene.save(tmp_path / "pile.npz")
     monkeypatch.setattr(mujoco, "__version__", "0.0.1")
-    with pytest.raises(ConfigError, match=r"this is MuJoCo 0\.0\.1.*pip install mujoco=="):
+    with pytest.raises(ConfigError, match=r"this is MuJoCo 0\.0\.1.*pip install -e . \"mujoco=="):
         scene.load(tmp_path / "pile.npz")
 
 

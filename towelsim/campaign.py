@@ -82,9 +82,15 @@ def check_mujoco(run_dir: Path, saved: dict, what: str = "resume it") -> None:
     if began and began != mujoco.__version__:
         raise ConfigError(
             f"{run_dir} was made under MuJoCo {began}, and this is MuJoCo {mujoco.__version__}; "
-            f"to {what}, use the same MuJoCo (pip install mujoco=={began}), or choose another "
-            "--out for a run under this one"
+            f"to {what}, use the same MuJoCo ({install_hint(began)}), or choose another --out "
+            "for a run under this one"
         )
+
+
+def install_hint(version: str) -> str:
+    """How to get a MuJoCo version: in one pip command with towelsim, so that pip also
+    picks the dm-control that goes with it (a newer dm-control may require a newer MuJoCo)."""
+    return f'pip install -e . "mujoco=={version}" in a checkout, or towelsim "mujoco=={version}"'
 
 
 def same_identity(saved: dict | None, ident: dict) -> bool:

@@ -32,7 +32,7 @@ import shutil
 from pathlib import Path
 
 from towelsim import checkpoint
-from towelsim.campaign import RUN_FILE, claim_run_dir
+from towelsim.campaign import RUN_FILE, claim_run_dir, install_hint
 from towelsim.errors import ConfigError
 from towelsim.experiment import LOG
 from towelsim.study import experiment_key
@@ -139,7 +139,7 @@ def _same_mujoco(source: Path, theirs: dict, ours: dict) -> None:
         raise ConfigError(
             f"{source} was made under MuJoCo {a}, and this run under MuJoCo {b}; a run's tries "
             f"all come from one MuJoCo: merge it into a run made under MuJoCo {a} "
-            f"(pip install mujoco=={a})"
+            f"({install_hint(a)})"
         )
 
 

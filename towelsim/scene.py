@@ -606,6 +606,6 @@ def _signature_mismatch(path, saved: str, ours: str) -> str:
         return (
             f"{path}: saved under MuJoCo {old.get('mujoco')}, and this is MuJoCo "
             f"{new['mujoco']}; a saved state loads only under the MuJoCo that wrote it "
-            f"(pip install mujoco=={old.get('mujoco')} to go on from it)"
+            f'(to go on from it: pip install -e . "mujoco=={old.get("mujoco")}")'
         )
     return f"{path}: saved for another scene ({saved}), not {ours}"
