@@ -72,18 +72,19 @@ def claim_run_dir(run_dir: Path, ident: dict, meta: dict) -> bool:
     return False
 
 
-def check_mujoco(run_dir: Path, saved: dict, what: str = "resume it") -> None:
-    """Refuse to add tries made under another MuJoCo to a run (``saved``: its ``run.json``,
-    or a merge source's): a run's tries, and its saved piles and checkpoints, all come from
-    one MuJoCo version, the one ``run.json`` records. A run without that record passes."""
+def check_mujoco(run_dir: Path, saved: dict) -> None:
+    """Refuse to resume a run (``saved``: its ``run.json``) under another MuJoCo: a run's
+    tries, and its saved piles and checkpoints, all come from one MuJoCo version, the one
+    ``run.json`` records (``towelsim.merge`` checks its sources the same way). A run
+    without that record passes."""
     import mujoco
 
     began = (saved.get("versions") or {}).get("mujoco")
     if began and began != mujoco.__version__:
         raise ConfigError(
             f"{run_dir} was made under MuJoCo {began}, and this is MuJoCo {mujoco.__version__}; "
-            f"to {what}, use the same MuJoCo ({install_hint(began)}), or choose another --out "
-            "for a run under this one"
+            f"to resume it, use the same MuJoCo ({install_hint(began)}), or choose another "
+            "--out for a run under this one"
         )
 
 
