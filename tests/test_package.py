@@ -110,14 +110,10 @@ def test_assets_are_found_from_an_installed_wheel(wheel, tmp_path):
     )
     result = _python(code, tmp_path, env)
     assert result.returncode == 0, result.stderr
-    # every subcommand's module imports from the wheel, not only the package root
-    for command in ("scene", "plan", "pick", "reproduce", "compare"):
-        result = subprocess.run(
-            [sys.executable, "-m", "towelsim.cli", command, "--help"],
-            cwd=tmp_path,
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=120,
-        )
-        assert result.returncode == 0, f"towelsim {command} --help: {result.stderr[-1000:]}"
+    # every subcommand's module is installed (read from the files: in a checkout with an
+    # editable install, its import hook would find a module the wheel left out)
+    from towelsim.cli import BENCHES, COMMANDS
+
+    for module, _ in [*COMMANDS.values(), *BENCHES.values()]:
+        parts = module.split(".")
+        assert (target.joinpath(*parts[:-1]) / f"{parts[-1]}.py").is_file(), module

@@ -79,13 +79,18 @@ def check_mujoco(run_dir: Path, saved: dict) -> None:
     without that record passes."""
     import mujoco
 
-    began = (saved.get("versions") or {}).get("mujoco")
+    began = recorded_mujoco(saved)
     if began and began != mujoco.__version__:
         raise ConfigError(
             f"{run_dir} was made under MuJoCo {began}, and this is MuJoCo {mujoco.__version__}; "
             f"to resume it, use the same MuJoCo ({install_hint(began)}), or choose another "
             "--out for a run under this one"
         )
+
+
+def recorded_mujoco(saved: dict) -> str | None:
+    """The MuJoCo version a ``run.json`` records (``None`` for a run from before the record)."""
+    return (saved.get("versions") or {}).get("mujoco")
 
 
 def install_hint(version: str) -> str:

@@ -32,7 +32,7 @@ import shutil
 from pathlib import Path
 
 from towelsim import checkpoint
-from towelsim.campaign import RUN_FILE, claim_run_dir, install_hint
+from towelsim.campaign import RUN_FILE, claim_run_dir, install_hint, recorded_mujoco
 from towelsim.errors import ConfigError
 from towelsim.experiment import LOG
 from towelsim.study import experiment_key
@@ -133,8 +133,7 @@ def _matching(ident: dict, theirs: dict, source: Path) -> list[str]:
 
 def _same_mujoco(source: Path, theirs: dict, ours: dict) -> None:
     """A run's tries all come from one MuJoCo version (``towelsim.campaign.check_mujoco``)."""
-    a = (theirs.get("versions") or {}).get("mujoco")
-    b = (ours.get("versions") or {}).get("mujoco")
+    a, b = recorded_mujoco(theirs), recorded_mujoco(ours)
     if a and b and a != b:
         raise ConfigError(
             f"{source} was made under MuJoCo {a}, and this run under MuJoCo {b}; a run's tries "
