@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"# bench smoke: FAILED, no summary (reproduce exit status {code})")
         return 1
     summary = json.loads((args.out / "summary.json").read_text())
-    records = read_tries(args.out / "tries.jsonl")
+    records = read_tries(args.out)
     print_figures(summary, records, args.workers)
     if code != 0 or missing:
         print(f"# bench smoke: FAILED (exit status {code}; missing: {missing or 'none'})")
@@ -64,12 +64,11 @@ def expected_outputs_missing(out: Path) -> list[str]:
     return [n for n in names if not (out / n).is_file() or (out / n).stat().st_size == 0]
 
 
-def read_tries(path: Path) -> list[dict]:
-    import json
+def read_tries(run_dir: Path) -> list[dict]:
+    """The run's tries (``towelsim.runfiles.read_tries``: the log plain or packed)."""
+    from towelsim import runfiles
 
-    if not path.exists():
-        return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return runfiles.read_tries(run_dir)
 
 
 def print_figures(summary: dict, records: list[dict], workers: int) -> None:

@@ -98,10 +98,12 @@ def pile_rows(args, spacing: float, seed: int) -> list[dict]:
 
 
 def done_piles(path: Path) -> set[tuple[float, int]]:
-    if not path.exists():
-        return set()
+    """(spacing, seed) of the piles the log (plain or packed, ``towelsim.checkpoint``)
+    holds."""
+    from towelsim.checkpoint import read_text
+
     keys = set()
-    for line in path.read_text().splitlines():
+    for line in (read_text(path) or "").splitlines():
         if line.strip():
             row = json.loads(line)
             keys.add((row["spacing"], row["seed"]))
@@ -132,8 +134,12 @@ def summary(rows: list[dict]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from towelsim.checkpoint import unpack_file
+    from towelsim.runfiles import read_tries
+
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "tries.jsonl"
+    unpack_file(path)  # a packed log is appended to plain
     done = done_piles(path)
     for spacing in args.spacing:
         for seed in args.seeds:
@@ -145,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
                     f.write(json.dumps(row, default=jsonable) + "\n")
             gns = [r["gn"] for r in rows]
             print(f"spacing {spacing * 1e3:.0f} mm seed {seed}: GN {gns}", flush=True)
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows = read_tries(args.out)
     (args.out / "summary.md").write_text(summary(rows))
     print(summary(rows))
     return 0

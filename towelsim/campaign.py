@@ -7,9 +7,10 @@
    resumes; arguments that would give other experiments are refused with a
    :class:`~towelsim.errors.ConfigError` (use another directory). How the work is spread
    (``--workers``, ``--executor``) is not part of the identity: it does not change results.
-2. the try log is repaired (``towelsim.checkpoint.repair_log``), finished experiments are
-   read back, the others run (or resume) through ``towelsim.executors``; piles that
-   several experiments start from are built once (``towelsim.piles``);
+2. a packed run is made plain again (``towelsim.runfiles.unpack_run``), the try log is
+   repaired (``towelsim.checkpoint.repair_log``), finished experiments are read back, the
+   others run (or resume) through ``towelsim.executors``; piles that several experiments
+   start from are built once (``towelsim.piles``);
 3. one progress bar per arm shows tries done, the running success rate and an ETA.
 """
 
@@ -21,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from towelsim import checkpoint, piles
+from towelsim import checkpoint, piles, runfiles
 from towelsim.errors import ConfigError, RunStopped
 from towelsim.executors import run_all
 from towelsim.experiment import LOG, ExperimentResult, experiment_dir
@@ -153,6 +154,7 @@ def _run_locked(
     claim_run_dir(run_dir, identity(kind, specs), meta)
     check_mujoco(run_dir, checkpoint.read_json(run_dir / RUN_FILE))
     piles.mark_shared(run_dir, specs)
+    runfiles.unpack_run(run_dir)  # a packed run appends to plain files, as any other
     dropped = checkpoint.repair_log(run_dir / LOG, run_dir / "experiments")
     done = {s.key: checkpoint.committed_tries(experiment_dir(run_dir, s)) for s in specs}
     bars = Progress(specs, done, enabled=progress)
@@ -171,9 +173,7 @@ def _run_locked(
             bars.experiment_done(spec, outcome)
     finally:
         bars.close()
-        finished = {
-            s.key for s in specs if (experiment_dir(run_dir, s) / checkpoint.RESULT).exists()
-        }
+        finished = {s.key for s in specs if checkpoint.has_result(experiment_dir(run_dir, s))}
         piles.release(run_dir, specs, finished)
     wall = time.perf_counter() - t0
     return CampaignResult(results, errors, wall, sum(done.values()), dropped, stopped)
@@ -192,9 +192,9 @@ def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> Camp
     claim_run_dir(run_dir, identity(kind, specs), {})  # the file exists: this only checks
     results = {}
     for spec in specs:
-        path = experiment_dir(run_dir, spec) / checkpoint.RESULT
-        if path.exists():
-            results[spec.key] = ExperimentResult.from_dict(checkpoint.read_json(path))
+        data = checkpoint.read_result(experiment_dir(run_dir, spec))  # plain or packed
+        if data is not None:
+            results[spec.key] = ExperimentResult.from_dict(data)
     tries = sum(len(r.records) for r in results.values())
     return CampaignResult(results, {}, 0.0, tries, 0)
 

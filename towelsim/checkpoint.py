@@ -10,18 +10,27 @@
 * The try log (``tries.jsonl``) is appended and flushed per try *before* the checkpoint is
   committed; :func:`repair_log` drops what a crash left behind (a torn last line, a try
   logged but not checkpointed, which the resumed run makes again, identically).
+* A finished run can be *packed* for committing (``towelsim.runfiles``): its try log and
+  results become ``NAME.gz`` (:func:`pack_file`); :func:`read_text` and :func:`read_result`
+  read either form, and :func:`unpack_file` brings a file back before it is appended to.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import gzip
 import json
 import os
+import zlib
 from pathlib import Path
+
+from towelsim.errors import ConfigError
 
 CHECKPOINT = "checkpoint.json"
 RESULT = "result.json"
+#: what a packed file's name adds to the plain name (gzip)
+PACKED = ".gz"
 
 
 @contextlib.contextmanager
@@ -38,12 +47,12 @@ def exclusive(directory: Path, wait: bool = True):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Replace ``path`` by ``text`` atomically (temp file, fsync, ``os.replace``)."""
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Replace ``path`` by ``text`` (or bytes) atomically (temp file, fsync, ``os.replace``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with tmp.open("w") as f:
+    with tmp.open("wb" if isinstance(text, bytes) else "w") as f:
         f.write(text)
         f.flush()
         os.fsync(f.fileno())
@@ -88,11 +97,81 @@ def append_line(path: Path, line: str) -> None:
         os.close(fd)
 
 
+def packed(path: Path) -> Path:
+    """Where the packed (gzip) form of ``path`` lives: ``tries.jsonl`` -> ``tries.jsonl.gz``."""
+    path = Path(path)
+    return path.with_name(path.name + PACKED)
+
+
+def read_text(path: Path) -> str | None:
+    """The text of ``path``, or of its packed form if only that exists; ``None`` if neither.
+
+    The plain file wins when both exist: it is only ever written complete (atomically, or
+    appended to after :func:`unpack_file`), so both exist only after a crash between
+    writing one form and removing the other, and then they hold the same text."""
+    path = Path(path)
+    if path.exists():
+        return path.read_text()
+    if not packed(path).exists():
+        return None
+    return _gunzip(packed(path)).decode()
+
+
+def pack_file(path: Path) -> Path:
+    """Replace ``path`` by its packed form (gzip; the same bytes for the same text: no
+    name, no time in the header); the packed file is written atomically and checked before
+    the plain one goes. Returns the packed path."""
+    path = Path(path)
+    data = path.read_bytes()
+    blob = gzip.compress(data, compresslevel=9, mtime=0)
+    write_atomic(packed(path), blob)
+    if _gunzip(packed(path)) != data:
+        raise ConfigError(f"packing {path} gave a file that does not read back; kept it plain")
+    path.unlink()
+    return packed(path)
+
+
+def unpack_file(path: Path) -> bool:
+    """Bring ``path`` back from its packed form (atomically, then the packed file goes), so
+    that it can be appended to; True if there was a packed form. Where both exist, the
+    plain one is kept (see :func:`read_text`)."""
+    path, source = Path(path), packed(path)
+    if not source.exists():
+        return False
+    if not path.exists():
+        write_atomic(path, _gunzip(source))
+    source.unlink()
+    return True
+
+
+def _gunzip(path: Path) -> bytes:
+    try:
+        return gzip.decompress(path.read_bytes())
+    except (OSError, EOFError, zlib.error) as err:
+        raise ConfigError(
+            f"{path} is not a readable gzip file ({err}); restore it (git checkout -- {path}) "
+            "or remove it"
+        ) from None
+
+
+def has_result(exp_dir: Path) -> bool:
+    """Whether an experiment has finished: its ``result.json``, plain or packed, exists."""
+    path = Path(exp_dir) / RESULT
+    return path.exists() or packed(path).exists()
+
+
+def read_result(exp_dir: Path) -> dict | None:
+    """A finished experiment's ``result.json`` (plain or packed); ``None`` if unfinished."""
+    text = read_text(Path(exp_dir) / RESULT)
+    return None if text is None else json.loads(text)
+
+
 def committed_tries(exp_dir: Path) -> int:
     """How many tries of an experiment are safely recorded."""
     exp_dir = Path(exp_dir)
-    if (exp_dir / RESULT).exists():
-        return len(read_json(exp_dir / RESULT)["records"])
+    result = read_result(exp_dir)
+    if result is not None:
+        return len(result["records"])
     ckpt = load_checkpoint(exp_dir)
     return ckpt["next_try"] if ckpt else 0
 

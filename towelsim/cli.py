@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "pick": ("towelsim.commands.pick", "drop a pile and run pick tries with a planner"),
     "reproduce": ("towelsim.commands.reproduce", "reproduce the paper's Tables 1-6 (resumable)"),
     "compare": ("towelsim.commands.compare", "paired comparison of planners, Table 5/6 protocol"),
+    "pack": ("towelsim.commands.pack", "gzip a finished run's try log and results to commit it"),
 }
 
 #: ``towelsim bench NAME`` -> (module, one-line help)

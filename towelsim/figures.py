@@ -105,7 +105,15 @@ def _rates(ax, rows, colour: str, name: str, offset: float) -> None:
 
 
 def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3) -> Path | None:
-    """Up to ``per_outcome`` successes and failures, each as cloud + image panels."""
+    """Up to ``per_outcome`` successes and failures, each as cloud + image panels.
+
+    Entries whose pictures are gone are left out; if that leaves none and ``path`` exists,
+    it is kept as it is: a packed run (``towelsim.runfiles``) keeps the sheet, not the
+    pictures it was drawn from."""
+    present = [e for e in entries if _has_pictures(e, run_dir)]
+    if entries and not present and Path(path).exists():
+        return Path(path)
+    entries = present
     chosen = [e for e in entries if e["outcome"] == "success"][:per_outcome]
     chosen += [e for e in entries if e["outcome"] == "failure"][:per_outcome]
     if not chosen:
@@ -118,6 +126,10 @@ def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3
             ax.axis("off")
         row[0].set_title(_caption(entry), fontsize=9, loc="left")
     return _save(plt, fig, path)
+
+
+def _has_pictures(entry: dict, run_dir: Path) -> bool:
+    return all((Path(run_dir) / entry[key]).is_file() for key in ("cloud_png", "image_png"))
 
 
 def comparison(data: dict, path: Path) -> Path:

@@ -14,7 +14,8 @@ them all (``towelsim reproduce --merge-from DIR``):
 * an experiment is copied only if the source holds more of its tries than this run, so
   the same command can be run again (after the sources made progress) and nothing is
   copied twice; the experiment's lines of ``tries.jsonl`` and its gallery pictures come
-  with it;
+  with it (a packed source, ``towelsim.runfiles``, is read as it is; the log of this run
+  is made plain before it is written);
 * every source must have been made under the MuJoCo version of this run (``run.json``
   records it): a run's tries all come from one MuJoCo;
 * each source's command, revision, machine, versions and dates are kept in ``run.json`` under
@@ -31,7 +32,7 @@ import json
 import shutil
 from pathlib import Path
 
-from towelsim import checkpoint
+from towelsim import checkpoint, runfiles
 from towelsim.campaign import RUN_FILE, claim_run_dir, install_hint, recorded_mujoco
 from towelsim.errors import ConfigError
 from towelsim.experiment import LOG
@@ -156,17 +157,16 @@ def _copy_experiment(source: Path, run_dir: Path, key: str) -> None:
         gallery.mkdir(exist_ok=True)
         for picture in pictures:
             shutil.copy2(picture, gallery / picture.name)
-    log = run_dir / LOG
-    kept = _log_lines(log, lambda k: k != key)
-    new = _log_lines(source / LOG, lambda k: k == key)
-    checkpoint.write_atomic(log, "".join(line + "\n" for line in kept + new))
+    runfiles.unpack_log(run_dir)
+    kept = _log_lines(run_dir, lambda k: k != key)
+    new = _log_lines(source, lambda k: k == key)
+    checkpoint.write_atomic(run_dir / LOG, "".join(line + "\n" for line in kept + new))
 
 
-def _log_lines(log: Path, keep) -> list[str]:
-    if not log.exists():
-        return []
+def _log_lines(run_dir: Path, keep) -> list[str]:
+    """The lines of a run's log (plain or packed) whose experiment ``keep`` accepts."""
     lines = []
-    for line in log.read_text().splitlines():
+    for line in runfiles.log_text(run_dir).splitlines():
         try:
             key = json.loads(line)["experiment_key"]
         except (ValueError, KeyError, TypeError):

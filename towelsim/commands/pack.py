@@ -1,0 +1,30 @@
+"""``towelsim pack RUN_DIR ...``: make a finished run light enough to commit.
+
+Gzips the run's ``tries.jsonl`` and every ``experiments/KEY/result.json``, drops the
+per-grasp pictures of ``gallery/`` once ``gallery.png`` is drawn from them (unless
+``--keep-gallery``), and re-encodes ``gallery.png`` with a palette where that is faithful
+(``towelsim.runfiles``). A packed run still reports (``--report``), merges and resumes.
+Refused (exit status 2) for a run not finished or in use by a running process.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dirs", metavar="RUN_DIR", type=Path, nargs="+")
+    parser.add_argument(
+        "--keep-gallery",
+        action="store_true",
+        help="keep the per-grasp pictures in gallery/ (gallery.png is drawn from them)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from towelsim.runfiles import pack_run
+
+    for run_dir in args.run_dirs:
+        print(pack_run(run_dir, keep_gallery=args.keep_gallery).text())
+    return 0
