@@ -125,8 +125,8 @@ def test_a_run_resumed_with_only_packed_files_loses_nothing(tmp_path, monkeypatc
     run_dir = _run(tmp_path, [first, second], finished=[first])
     checkpoint.append_line(run_dir / LOG, _line(second, 0))
     checkpoint.write_json(experiment_dir(run_dir, second) / checkpoint.CHECKPOINT, {"next_try": 1})
-    checkpoint.pack_file(run_dir / LOG)
-    checkpoint.pack_file(experiment_dir(run_dir, first) / checkpoint.RESULT)
+    runfiles.pack_run(run_dir, unfinished=True)  # what a stopped run's progress is committed as
+    assert checkpoint.packed(run_dir / LOG).exists() and not (run_dir / LOG).exists()
 
     def resume(specs, run_dir, workers, executor, on_try, deadline):
         for spec in specs:
@@ -195,6 +195,20 @@ def test_pack_run_packs_a_finished_run_once(tmp_path):
     assert again.packed == [] and not again.sheet_lightened
     assert {p: p.read_bytes() for p in packed} == packed
     assert len(campaign.read_finished("reproduce", specs, run_dir).results) == 2
+
+
+def test_pack_unfinished_keeps_checkpoints_and_pictures(tmp_path):
+    first, second = _spec(1), _spec(2)
+    run_dir = _run(tmp_path, [first, second], finished=[first])
+    saved = experiment_dir(run_dir, second) / checkpoint.CHECKPOINT
+    checkpoint.write_json(saved, {"next_try": 0})
+    picture = run_dir / "gallery" / "table_1_e01_t00_cloud.png"
+    _png(picture)
+    _png(run_dir / runfiles.SHEET)
+    report = runfiles.pack_run(run_dir, unfinished=True)
+    assert sorted(report.packed) == [f"experiments/{first.key}/result.json", LOG]
+    assert report.pictures_dropped == 0 and report.pictures_lightened == 1
+    assert saved.exists() and picture.exists() and checkpoint.read_json(saved)["next_try"] == 0
 
 
 def test_pack_run_keeps_the_pictures_while_no_sheet_is_drawn(tmp_path):

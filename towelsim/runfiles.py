@@ -11,7 +11,11 @@ to git needs neither in full. So:
   file or its gzip form (``tries.jsonl.gz``, ``result.json.gz``);
 * :func:`pack_run` (``towelsim pack DIR``) packs a *finished* run: gzips the log and the
   results, drops ``gallery/`` once ``gallery.png`` is drawn from it, and re-encodes
-  ``gallery.png`` with a 256-colour palette where that is faithful (:func:`lighten_png`);
+  ``gallery.png`` with a 256-colour palette where that is faithful (:func:`lighten_png`).
+  With ``unfinished=True`` (``--unfinished``) it packs a run stopped before it finished, to
+  commit its progress: the log and the finished results are gzipped, the checkpoints stay,
+  and the pictures stay too (the sheet is drawn again from them as the run goes on), put
+  on a palette;
 * :func:`unpack_run` turns the packed files back into plain ones. A resumed run
   (``towelsim.campaign``) calls it before anything else, and a merge
   (``towelsim.merge``) unpacks the log it appends to, so the code that appends sees the
@@ -20,9 +24,10 @@ to git needs neither in full. So:
 Why a command of its own, not a step of ``--report`` or the end of a run: packing rewrites
 files that a run in another process may be appending to, while ``--report`` is meant to run
 beside a live run; and the plain log is what one reads while a run goes on (``tail -f``,
-``jq``). :func:`pack_run` takes the run's lock (refused while a process holds it) and
-refuses a run with an experiment not finished. A packed run still reports (``--report``),
-merges and resumes; resuming leaves it plain, and ``towelsim pack`` packs it again.
+``jq``). :func:`pack_run` takes the run's lock (refused while a process holds it: a
+running campaign holds it throughout) and, unless told otherwise, refuses a run with an
+experiment not finished. A packed run still reports (``--report``), merges and resumes;
+resuming leaves it plain, and ``towelsim pack`` packs it again.
 """
 
 from __future__ import annotations
@@ -88,6 +93,7 @@ class PackReport:
     run_dir: Path
     packed: list[str] = dataclasses.field(default_factory=list)
     pictures_dropped: int = 0
+    pictures_lightened: int = 0
     sheet_lightened: bool = False
     bytes_before: int = 0
     bytes_after: int = 0
@@ -96,42 +102,53 @@ class PackReport:
         parts = [f"{len(self.packed)} files gzipped"]
         if self.pictures_dropped:
             parts.append(f"{self.pictures_dropped} gallery pictures dropped")
+        if self.pictures_lightened:
+            parts.append(f"{self.pictures_lightened} gallery pictures put on a palette")
         if self.sheet_lightened:
             parts.append(f"{SHEET} re-encoded with a palette")
         mb = f"{self.bytes_before / 1e6:.2f} MB -> {self.bytes_after / 1e6:.2f} MB"
         return f"{self.run_dir}: {', '.join(parts)}; {mb}"
 
 
-def pack_run(run_dir: Path, keep_gallery: bool = False) -> PackReport:
+def pack_run(run_dir: Path, keep_gallery: bool = False, unfinished: bool = False) -> PackReport:
     """Pack a finished run for committing (see the module's docstring); packing a packed
     run again changes nothing. Refused (:class:`~towelsim.errors.ConfigError`) for a
-    directory without a run, a run a process holds, or a run not finished."""
+    directory without a run, a run a process holds, or, without ``unfinished``, a run
+    not finished (with it, the pictures are kept whatever ``keep_gallery`` says)."""
     run_dir = Path(run_dir)
     try:
         with checkpoint.exclusive(run_dir, wait=False):
-            return _pack_locked(run_dir, keep_gallery)
+            return _pack_locked(run_dir, keep_gallery, unfinished)
     except BlockingIOError:
         raise ConfigError(
             f"{run_dir} is in use by a running towelsim process: pack it after it finished"
         ) from None
 
 
-def _pack_locked(run_dir: Path, keep_gallery: bool) -> PackReport:
-    _check_finished(run_dir)
+def _pack_locked(run_dir: Path, keep_gallery: bool, unfinished: bool) -> PackReport:
+    missing = not_finished(run_dir)
+    if missing and not unfinished:
+        shown = ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else "")
+        raise ConfigError(
+            f"{run_dir}: {len(missing)} experiments are not finished ({shown}); pack a run "
+            "once it is finished (the command that made it resumes it), or pack its "
+            "progress with --unfinished while no process runs it"
+        )
     report = PackReport(run_dir, bytes_before=_size(run_dir))
     plain = [run_dir / LOG, *sorted((run_dir / "experiments").glob(f"*/{checkpoint.RESULT}"))]
     for path in plain:
         if path.exists():
             checkpoint.pack_file(path)
             report.packed.append(str(path.relative_to(run_dir)))
-    if not keep_gallery:
+    if not (keep_gallery or missing):
         report.pictures_dropped = drop_pictures(run_dir)
+    report.pictures_lightened = sum(map(lighten_png, sorted((run_dir / PICTURES).glob("*.png"))))
     report.sheet_lightened = lighten_png(run_dir / SHEET)
     report.bytes_after = _size(run_dir)
     return report
 
 
-def unfinished(run_dir: Path) -> list[str]:
+def not_finished(run_dir: Path) -> list[str]:
     """Keys of the experiments of a run (its ``run.json`` identity) with no result."""
     from towelsim.campaign import RUN_FILE
     from towelsim.study import experiment_key
@@ -142,16 +159,6 @@ def unfinished(run_dir: Path) -> list[str]:
     specs = checkpoint.read_json(path).get("identity", {}).get("experiments", [])
     keys = [experiment_key(s["arm"], s["experiment"]) for s in specs]
     return [k for k in keys if not checkpoint.has_result(Path(run_dir) / "experiments" / k)]
-
-
-def _check_finished(run_dir: Path) -> None:
-    missing = unfinished(run_dir)
-    if missing:
-        shown = ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else "")
-        raise ConfigError(
-            f"{run_dir}: {len(missing)} experiments are not finished ({shown}); pack a run "
-            "once it is finished (the command that made it resumes it)"
-        )
 
 
 def drop_pictures(run_dir: Path) -> int:

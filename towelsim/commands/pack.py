@@ -4,7 +4,9 @@ Gzips the run's ``tries.jsonl`` and every ``experiments/KEY/result.json``, drops
 per-grasp pictures of ``gallery/`` once ``gallery.png`` is drawn from them (unless
 ``--keep-gallery``), and re-encodes ``gallery.png`` with a palette where that is faithful
 (``towelsim.runfiles``). A packed run still reports (``--report``), merges and resumes.
-Refused (exit status 2) for a run not finished or in use by a running process.
+Refused (exit status 2) for a run in use by a running process, and for a run not finished
+unless ``--unfinished``: then the log and the finished results are gzipped and the
+checkpoints and pictures stay, to commit a long run's progress.
 """
 
 from __future__ import annotations
@@ -20,11 +22,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="keep the per-grasp pictures in gallery/ (gallery.png is drawn from them)",
     )
+    parser.add_argument(
+        "--unfinished",
+        action="store_true",
+        help="also pack a run stopped before it finished (not one running): its log and "
+        "finished results; its checkpoints and pictures stay, and a resume unpacks it",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from towelsim.runfiles import pack_run
 
     for run_dir in args.run_dirs:
-        print(pack_run(run_dir, keep_gallery=args.keep_gallery).text())
+        report = pack_run(run_dir, keep_gallery=args.keep_gallery, unfinished=args.unfinished)
+        print(report.text())
     return 0
