@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 from gymnasium import spaces
-from towelsim.planners.base import CameraPose, Intrinsics, fold_angle
+from towelsim.planners.base import CameraPose, Grasp, Intrinsics, fold_angle
 
 from towelsim.errors import TowelsimError
 from towelsim.layouts import Box
@@ -77,6 +77,13 @@ class ExecutedGrasp:
     closing: np.ndarray
     w: float
     width: float
+
+    def as_grasp(self, camera: CameraPose) -> Grasp:
+        """The planners' :class:`Grasp` of this action (what ``towelsim.trial.PickTry``
+        executes and records; its closing direction is :attr:`closing`)."""
+        return Grasp(
+            self.position, self.approach, self.w, self.width, "action", camera.rotation[:, 0]
+        )
 
     def to_dict(self) -> dict:
         return {
@@ -141,16 +148,17 @@ def grasp_from_action(
     if cfg.roi_only and not in_footprint(view.roi, position):
         return f"outside the ROI: pixel {found} is world point {np.round(position, 3).tolist()}"
     w = float(action[2]) * 0.5 * math.pi
-    rotation = view.camera.rotation
-    closing = math.cos(w) * rotation[:, 0] + math.sin(w) * rotation[:, 1]
+    approach = view.camera.optical_axis
+    width = _width(action, cfg)
+    grasp = Grasp(position, approach, w, width, "action", view.camera.rotation[:, 0])
     return ExecutedGrasp(
         pixel=found,
         requested_pixel=requested,
         position=position,
-        approach=view.camera.optical_axis,
-        closing=closing,
+        approach=approach,
+        closing=grasp.closing_direction(),
         w=w,
-        width=_width(action, cfg),
+        width=width,
     )
 
 

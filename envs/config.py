@@ -12,6 +12,7 @@ import dataclasses
 from pathlib import Path
 
 from towelsim.errors import ConfigError
+from towelsim.replan import ReplanConfig
 
 #: D435 depth resolutions the sensor model supports (the keys of
 #: ``towelsim.sensor.RESOLUTIONS``, repeated so that a config imports no MuJoCo; a test
@@ -55,6 +56,14 @@ class TowelPickConfig:
         info_timings: put wall-clock timings in ``info`` (they differ between identical
             runs; turn off where infos are compared, e.g. ``check_env``).
         render_size: (width, height) of the ``rgb_array`` side view.
+        replan: what a step does with a grasp the arm cannot execute, the benchmark's
+            rule (``towelsim.trial.ReplanConfig``, default the same as ``towelsim
+            reproduce``): the grasp is rejected before the arm moves, the step is not a
+            try (reward 0, ``info["rejected"]``, the same frame observed again with the
+            points near the rejected approach axis masked out), and after
+            ``max_replans`` rejections the next unreachable grasp is the try
+            (``failure = "unreachable"``). ``ReplanConfig(max_replans=0)`` makes every
+            unreachable grasp a try. A dict of its fields is accepted.
     """
 
     scene: str = "table"
@@ -78,6 +87,7 @@ class TowelPickConfig:
     info_ids: bool = True
     info_timings: bool = True
     render_size: tuple[int, int] = (480, 360)
+    replan: ReplanConfig = dataclasses.field(default_factory=ReplanConfig)
 
     def replace(self, **changes) -> TowelPickConfig:
         """A copy with ``changes`` applied; unknown names are a :class:`ConfigError`."""
@@ -89,6 +99,8 @@ class TowelPickConfig:
             )
         if "resolution" in changes:
             changes["resolution"] = tuple(changes["resolution"])
+        if isinstance(changes.get("replan"), dict):
+            changes["replan"] = ReplanConfig(**changes["replan"])
         return dataclasses.replace(self, **changes)
 
     @property

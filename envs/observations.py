@@ -101,3 +101,18 @@ def make_observation(depth: np.ndarray, view: ViewGeometry, cfg: TowelPickConfig
 
 def with_decimation(view: ViewGeometry, cfg: TowelPickConfig) -> ViewGeometry:
     return dataclasses.replace(view, intrinsics=observed_intrinsics(cfg))
+
+
+def mask_axis(depth: np.ndarray, view: ViewGeometry, grasp, radius: float) -> np.ndarray:
+    """``depth`` with 0 (no depth) wherever the deprojected point lies within ``radius``
+    of ``grasp``'s approach axis: the observed image's form of
+    ``towelsim.replan.without_axis``, which removes those points from a planner's cloud."""
+    from towelsim.replan import off_axis_distance
+
+    cloud = deproject(depth, view.intrinsics).reshape(-1, 3)
+    valid = np.isfinite(cloud).all(axis=1)
+    near = np.zeros(len(cloud), dtype=bool)
+    near[valid] = off_axis_distance(cloud[valid], view.camera, grasp) < radius
+    out = np.array(depth, dtype=np.float32, copy=True)
+    out.reshape(-1)[near] = 0.0
+    return out

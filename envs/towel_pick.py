@@ -2,23 +2,27 @@
 
 from __future__ import annotations
 
+import json
 import time
 
 import gymnasium as gym
 import numpy as np
+from towelsim.planners.base import NoGrasp
 
 from towelsim.errors import SimulationUnstableError
-from towelsim.grasp import Picker, PickResult
-from towelsim.outcome import Failure
+from towelsim.grasp import Picker
 from towelsim.presets import get_preset
 from towelsim.scene import TowelScene
 from towelsim.sensor import D435
+from towelsim.stack import StackSpec, build
+from towelsim.trial import PickTry
 
 from .actions import ViewGeometry, action_space, grasp_from_action
 from .config import TowelPickConfig
 from .observations import (
     decimate,
     make_observation,
+    mask_axis,
     observation_space,
     sensor_config,
     subsample,
@@ -89,6 +93,18 @@ class TowelPickEnv(gym.Env):
     to building it again). Dropping is retried with the next pile seed (up to 3 piles) if
     the simulation goes unstable.
 
+    A grasp the arm cannot execute (out of reach, or its descent would touch the basket)
+    is handled as ``towelsim reproduce`` handles it (``replan``, a
+    ``towelsim.trial.ReplanConfig``, the benchmark's by default): it is rejected before
+    the arm moves, and the step is *not a try*: reward 0, ``info["rejected"] = True``,
+    ``info["failure"] = "unreachable"``, the try counter unchanged, and the observation is
+    the same frame with the pixels near the rejected approach axis set to 0 (no depth), as
+    the benchmark's replanning removes those points from its planner's cloud. After
+    ``max_replans`` rejections in a row the next unreachable grasp is scored as the try.
+    Every step and the benchmark's runner make their tries with one primitive,
+    ``towelsim.trial.PickTry``: for the same pile, grasp and camera noise, ``info["record"]``
+    is the record ``towelsim reproduce`` writes to ``tries.jsonl``.
+
     ## Episode End
 
     Terminated when the pile is empty (every towel lifted out). Truncated after
@@ -101,16 +117,18 @@ class TowelPickEnv(gym.Env):
     ``num_towels``, ``preset``, ``resolution``, ``decimation``, ``noise``,
     ``observe_cloud``, ``observe_roi_mask``, ``action_width``, ``width``, ``width_range``,
     ``roi_only``, ``hole_radius``, ``double_grasp_penalty``, ``max_tries``,
-    ``pile_cache``, ``info_ids``, ``info_timings``, ``render_size``), or ``config=`` a whole
-    ``TowelPickConfig`` (the id's defaults, ``scene``, ``towel`` and ``num_towels``, and
-    any keyword arguments are applied on top of it). ``render_mode``: ``"rgb_array"``
-    (side view of the scene, uint8 (h, w, 3)) or ``"depth_array"`` (exact D435 depth at
-    the sensor resolution, float32 m).
+    ``pile_cache``, ``info_ids``, ``info_timings``, ``render_size``, ``replan``), or
+    ``config=`` a whole ``TowelPickConfig`` (the id's defaults, ``scene``, ``towel`` and
+    ``num_towels``, and any keyword arguments are applied on top of it). ``render_mode``:
+    ``"rgb_array"`` (side view of the scene, uint8 (h, w, 3)) or ``"depth_array"`` (exact
+    D435 depth at the sensor resolution, float32 m).
 
     ``info`` of every step: ``gn``, ``lifted`` (towel ids), ``failure`` (a
     ``towelsim.outcome.Failure`` value), ``grasp`` (the executed grasp: pixel, world
     position, approach, closing direction, w, width; ``None`` if not executed),
-    ``detail``, ``towels_left``, ``tries``, ``sim_time_s``, ``pile_seed``, ``view``,
+    ``detail``, ``rejected``, ``record`` (the try's ``TryRecord`` as a dict, wall times
+    only with ``info_timings``; absent on a rejected step, which has ``replans_left``),
+    ``towels_left``, ``tries``, ``sim_time_s``, ``pile_seed``, ``view``,
     ``towel_ids`` (``info_ids``) and ``timings`` (``info_timings``: wall seconds of the
     capture and of every pick phase). ``reset``'s ``info`` has the same keys but the
     try's, plus ``pile``: the settle record of the pile (``TowelScene.settle_info``).
@@ -120,7 +138,10 @@ class TowelPickEnv(gym.Env):
     * v0: first version (towelsim 0.1). Since the pinch grasp model became the default
       (``grasp_model="pinch"``, piles built intersection-free, GN read after the carry),
       rewards differ from the first v0 runs; ``grasp_model="contact"`` gives the friction
-      grasp of those runs (piles then differ: ``intersection_free_drop``).
+      grasp of those runs (piles then differ: ``intersection_free_drop``). Since the one
+      try primitive (``towelsim.trial.PickTry``), an unreachable grasp is a rejected step,
+      not a try, as in the benchmark (``replan``); ``replan={"max_replans": 0}`` gives the
+      earlier behaviour. ``info`` gained ``rejected`` and ``record``.
     """
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 1}
@@ -144,6 +165,7 @@ class TowelPickEnv(gym.Env):
         self._picker: Picker | None = None
         self._depth: np.ndarray | None = None
         self._tries = 0
+        self._try: PickTry | None = None
         self._pile_seed = -1
         self._pile_info: dict = {}
 
@@ -157,6 +179,7 @@ class TowelPickEnv(gym.Env):
             pile_seed = int(self.np_random.integers(0, 2**31 - 1))
         self._new_pile(int(pile_seed))
         self._tries = 0
+        self._try = None
         wall = {"pile_s": round(time.perf_counter() - t0, 4)}
         obs = self._observe(wall)
         info = self._info(wall)
@@ -166,28 +189,76 @@ class TowelPickEnv(gym.Env):
     def step(self, action):
         if self.scene is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        grasp = grasp_from_action(action, self._depth, self.view, self.cfg)
+        executed = grasp_from_action(action, self._depth, self.view, self.cfg)
+        if self._try is None:  # the first grasp offered on this observation
+            self._try = PickTry(
+                self._tries,
+                self.scene,
+                self._picker,
+                np.empty((0, 3)),
+                self.view.camera,
+                self.cfg.replan,
+                "action",
+            )
         t0 = time.perf_counter()
-        if isinstance(grasp, str):
-            result = PickResult(0, [], Failure.NO_GRASP, detail=grasp)
-            grasp = None
+        if isinstance(executed, str):
+            offered, executed = NoGrasp(executed, "action", code="invalid_action"), None
         else:
-            result = self._picker.pick(grasp.position, grasp.approach, grasp.closing, grasp.width)
-        wall = {"pick_s": round(time.perf_counter() - t0, 4), **result.phase_wall_s}
+            offered = executed.as_grasp(self.view.camera)
+        record = self._try.offer(offered)
+        wall = {"pick_s": round(time.perf_counter() - t0, 4)}
+        if record is None:  # rejected before the arm moved: not a try
+            return self._rejected(executed, wall)
+        self._try = None
+        wall.update(record.phase_wall_s)
         self._tries += 1
         terminated = not self.scene.in_pile
         truncated = not terminated and self._tries >= self.cfg.tries_limit
         obs = self._observe(wall)
         info = self._info(wall)
         info.update(
-            gn=int(result.gn),
-            lifted=[int(i) for i in result.lifted],
-            failure=result.failure.value,
-            grasp=None if grasp is None else grasp.to_dict(),
-            detail=result.detail,
-            sim_time_s=round(float(result.sim_time_s), 6),
+            gn=int(record.gn),
+            lifted=[int(i) for i in record.lifted],
+            failure=record.failure,
+            grasp=None if executed is None else executed.to_dict(),
+            detail=record.detail,
+            sim_time_s=round(float(record.sim_time_s), 6),
+            rejected=False,
+            record=self._record(record),
         )
-        return obs, self.reward(result.gn), terminated, truncated, info
+        return obs, self.reward(record.gn), terminated, truncated, info
+
+    def _rejected(self, executed, wall: dict):
+        """The step of a grasp rejected as unreachable: the same frame again, the points
+        near the rejected approach axis masked out (as the benchmark's replanning removes
+        them from the planner's cloud), reward 0, no try counted."""
+        attempt = self._try
+        grasp, _, why = attempt.rejected[-1]
+        radius = self.cfg.replan.exclusion_radius
+        self._depth = mask_axis(self._depth, self.view, grasp, radius)
+        obs = make_observation(self._depth, self.view, self.cfg)
+        info = self._info(wall)
+        info.update(
+            gn=0,
+            lifted=[],
+            failure="unreachable",
+            grasp=executed.to_dict(),
+            detail=why,
+            sim_time_s=0.0,
+            rejected=True,
+            replans_left=self.cfg.replan.max_replans - len(attempt.rejected) + 1,
+        )
+        return obs, 0.0, False, False, info
+
+    def _record(self, record) -> dict:
+        """The try's record (``towelsim.trial.TryRecord``, as ``towelsim reproduce`` logs
+        it), without its wall times unless ``info_timings``."""
+        out = json.loads(record.to_json())
+        out["seed"] = self._pile_seed
+        if not self.cfg.info_timings:
+            for key in ("plan_ms", "phase_wall_s", "wall_s"):
+                out.pop(key)
+        return out
 
     def reward(self, gn: int) -> float:
         """+1 for GN = 1, 0 for GN = 0, ``-double_grasp_penalty`` for GN >= 2."""
@@ -196,12 +267,24 @@ class TowelPickEnv(gym.Env):
         return -float(self.cfg.double_grasp_penalty) if gn >= 2 else 0.0
 
     # -- building ------------------------------------------------------------------------------
+    def stack_spec(self, pile_seed: int) -> StackSpec:
+        """The resolved settings of the pile with seed ``pile_seed`` (``towelsim.stack``):
+        the same tree ``towelsim reproduce`` builds from, without a planner."""
+        c = self.cfg
+        return StackSpec.from_preset(
+            self.preset,
+            scene=c.scene,
+            towel=c.towel,
+            num_towels=c.num_towels,
+            seed=pile_seed,
+            grasp_model=c.grasp_model,
+            sensor=sensor_config(c),
+            replan=c.replan,
+        )
+
     def scene_config(self, pile_seed: int):
         """The ``SceneConfig`` of the pile with seed ``pile_seed`` (robot included)."""
-        c = self.cfg
-        return self.preset.scene_config(
-            scene=c.scene, towel=c.towel, num_towels=c.num_towels, seed=pile_seed, robot=True
-        )
+        return self.stack_spec(pile_seed).scene
 
     def _new_pile(self, pile_seed: int) -> None:
         self._close_scene()
@@ -217,8 +300,9 @@ class TowelPickEnv(gym.Env):
         if not self.cfg.info_timings:  # wall times differ between identical runs
             info = {k: v for k, v in info.items() if "wall" not in k}
         self._pile_info = info
-        self._sensor = D435(self.scene.model, sensor_config(self.cfg))
-        self._picker = Picker(self.scene, self.preset.pick_config(self.cfg.grasp_model))
+        spec = self.stack_spec(self._pile_seed)
+        self._picker = build(spec, scene=self.scene).picker
+        self._sensor = D435(self.scene.model, spec.sensor)
         pose = self._sensor.pose(self.scene.data)
         self.view = with_decimation(
             ViewGeometry(self._sensor.intrinsics, pose, self.scene.layout.roi), self.cfg

@@ -97,10 +97,19 @@ def with_lever(preset, lever: str):
 
 
 def _runner(scene, preset, planner: str):
-    from towelsim.grasp import Picker
-    from towelsim.trial import TrialRunner
+    """The runner of ``preset`` on ``scene`` (whose physics is already the preset's)."""
+    from towelsim.stack import StackSpec, build
 
-    return TrialRunner(scene, planner, picker=Picker(scene, preset.pick_config()))
+    c = scene.cfg
+    spec = StackSpec.from_preset(
+        preset,
+        scene=c.scene,
+        towel=c.towel,
+        num_towels=c.num_towels,
+        seed=c.seed,
+        planner=planner,
+    )
+    return build(spec, scene=scene).runner
 
 
 def paired_try(scene, preset, planner: str, seed: int, k: int):

@@ -56,22 +56,24 @@ def pile_rows(args, spacing: float, seed: int) -> list[dict]:
     """The tries on one seeded pile at one mesh spacing."""
     import dataclasses
 
-    from towelsim.grasp import Picker
     from towelsim.presets import get_preset
-    from towelsim.scene import make_pile
-    from towelsim.trial import TrialRunner
+    from towelsim.stack import StackSpec, build
 
     preset = dataclasses.replace(get_preset(args.physics), mesh_spacing=spacing)
-    cfg = preset.scene_config(
-        scene=args.scene, towel=args.towel, num_towels=args.towels, seed=seed, robot=True
+    spec = StackSpec.from_preset(
+        preset,
+        scene=args.scene,
+        towel=args.towel,
+        num_towels=args.towels,
+        seed=seed,
+        planner=args.planner,
     )
     t0 = time.perf_counter()
-    scene = make_pile(cfg, progress=False)
+    stack = build(spec)
     pile_s = time.perf_counter() - t0
+    scene, runner = stack.scene, stack.runner
     probe = CloseProbe(scene)
-    picker = Picker(scene, preset.pick_config())
-    picker.observer = probe
-    runner = TrialRunner(scene, args.planner, picker=picker)
+    stack.picker.observer = probe
     rows = []
     for k in range(args.tries):
         if not scene.in_pile:

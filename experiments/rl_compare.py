@@ -43,7 +43,9 @@ Policy = Callable[[dict, dict], np.ndarray]
 
 
 def run_episodes(env: gym.Env, policy: Policy, seeds: list[int]) -> list[dict]:
-    """One record per try: episode seed, try index, GN, failure, reward, wall seconds."""
+    """One record per try: episode seed, try index, GN, failure, reward, wall seconds. A
+    step whose grasp was rejected as unreachable is not a try (``TowelPickConfig.replan``):
+    the policy is asked again on the same frame, as the benchmark's planners are."""
     records = []
     for seed in seeds:
         obs, info = env.reset(seed=seed)
@@ -53,6 +55,8 @@ def run_episodes(env: gym.Env, policy: Policy, seeds: list[int]) -> list[dict]:
             action = policy(obs, info)
             obs, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
+            if info.get("rejected"):  # an unreachable grasp replanned around: not a try
+                continue
             records.append(
                 {
                     "seed": seed,

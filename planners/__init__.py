@@ -15,7 +15,7 @@ from .base import CameraPose, Grasp, Intrinsics, NoGrasp, Planner, fold_angle
 from .convex_wrinkle import ConvexWrinkleConfig, ConvexWrinklePlanner
 from .highest_point import HighestPointConfig, HighestPointPlanner
 from .preprocess import PreprocessConfig, RoiConfig
-from .registry import REGISTRY, default_config, get, names
+from .registry import REGISTRY, default_config, get, names, register, unregister
 
 __all__ = [
     "REGISTRY",
@@ -34,4 +34,6 @@ __all__ = [
     "fold_angle",
     "get",
     "names",
+    "register",
+    "unregister",
 ]

@@ -6,6 +6,8 @@ Variants are rows of one table (a config and a planner class), not separate code
     planner = planners.get("convex_wrinkle")                  # the paper's defaults
     planner = planners.get("convex_wrinkle", k=1.0)           # dataclasses.replace
     planner = planners.get("highest_point", config=my_config)
+
+A planner of your own joins with :func:`register` (``towelsim.planners.register``).
 """
 
 from __future__ import annotations
@@ -59,7 +61,53 @@ _SPECS = (
     ),
 )
 
-REGISTRY: MappingProxyType[str, PlannerSpec] = MappingProxyType({s.name: s for s in _SPECS})
+_REGISTRY: dict[str, PlannerSpec] = {s.name: s for s in _SPECS}
+#: every registered planner by name (a read-only, live view: :func:`register` adds to it)
+REGISTRY: MappingProxyType[str, PlannerSpec] = MappingProxyType(_REGISTRY)
+
+
+def register(
+    name: str,
+    factory: Callable[..., Planner],
+    config: Any,
+    summary: str = "",
+    replace: bool = False,
+) -> PlannerSpec:
+    """Register a planner from outside the package, so that every runner, command and
+    policy takes it by name (``towelsim compare --planners mine,highest_point`` from a
+    script that registered it first, ``PlannerPolicy("mine")``, ``StackSpec(planner=...)``).
+
+    Args:
+        name: the planner's name (letters, digits, ``_``).
+        factory: called as ``factory(config, name=name)``; returns an object with
+            ``plan(cloud, camera) -> Grasp | NoGrasp`` (``towelsim.planners.base.Planner``).
+        config: its default config, a dataclass instance (overrides are
+            ``dataclasses.replace`` of it, and it is part of a run's recorded settings).
+        summary: one line on what it does.
+        replace: allow replacing a planner of the same name (refused otherwise).
+
+    Raises:
+        ConfigError: a bad name, a config that is not a dataclass instance, or a name
+            already taken without ``replace``.
+    """
+    if not name or not name.replace("_", "").isalnum():
+        raise ConfigError(f"a planner name is letters, digits and _, got {name!r}")
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        raise ConfigError(f"{name}: config must be a dataclass instance, got {config!r}")
+    if not callable(factory):
+        raise ConfigError(f"{name}: factory must be callable, got {factory!r}")
+    if name in _REGISTRY and not replace:
+        raise ConfigError(f"a planner named {name!r} is registered already (replace=True)")
+    entry = PlannerSpec(name, factory, config, summary)
+    _REGISTRY[name] = entry
+    return entry
+
+
+def unregister(name: str) -> None:
+    """Remove a planner registered with :func:`register` (the built-in ones stay)."""
+    if name in {s.name for s in _SPECS}:
+        raise ConfigError(f"{name!r} is a built-in planner and cannot be removed")
+    _REGISTRY.pop(name, None)
 
 
 def names() -> list[str]:

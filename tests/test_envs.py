@@ -265,3 +265,88 @@ def test_rl_compare_trains_an_agent_with_the_rl_extra(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     summaries = json.loads((tmp_path / "results.json").read_text())["summaries"]
     assert [s["policy"] for s in summaries] == ["random", "ppo (8 tries)"]
+
+
+# -- one try primitive: the environment's try is the benchmark's ---------------------------------
+class _FixedPlanner:
+    """A planner that returns one given grasp (the grasp an environment step executed)."""
+
+    def __init__(self, grasp: dict):
+        self.grasp = grasp
+
+    def plan(self, cloud, camera):
+        from towelsim.planners.base import Grasp
+
+        g = self.grasp
+        return Grasp(
+            np.array(g["position"]),
+            np.array(g["approach"]),
+            g["w"],
+            g["width"],
+            "action",
+            camera.rotation[:, 0],
+        )
+
+
+def test_the_environment_and_the_benchmark_runner_make_the_same_record():
+    """Same pile, same grasp, same camera noise: the step's info["record"] is the record
+    the benchmark's runner (``towelsim reproduce``) writes."""
+    from towelsim.stack import build
+    from towelsim.trial import TrialRunner
+
+    env = make("towelsim/TowelPickTable-v0")
+    _, info = env.reset(seed=5, options={"pile_seed": 11})
+    _, _, _, _, info = env.step(on_a_towel(info))
+    spec = env.unwrapped.stack_spec(11)
+    env.close()
+    stack = build(spec)  # drops the same pile again
+    runner = TrialRunner(
+        stack.scene,
+        "action",
+        camera=spec.sensor,
+        rng=np.random.default_rng(5),
+        picker=stack.picker,
+        replan=spec.replan,
+        planner=_FixedPlanner(info["grasp"]),
+    )
+    record = json.loads(runner.one_try(0).to_json())
+    runner.camera.close()
+    for key in ("plan_ms", "phase_wall_s", "wall_s"):
+        record.pop(key)
+    assert info["record"] == record
+    assert info["record"]["grasp"]["position"] == info["grasp"]["position"]
+
+
+class _Unreachable:
+    """A stand-in picker: every grasp is out of reach."""
+
+    cfg = None
+
+    def pick(self, position, approach, closing, width):
+        from towelsim.grasp import PickResult
+        from towelsim.outcome import Failure
+
+        return PickResult(0, [], Failure.UNREACHABLE, detail="out of reach (test)")
+
+
+def test_an_unreachable_grasp_is_a_rejected_step_and_not_a_try():
+    env = make("towelsim/TowelPickTable-v0", replan={"max_replans": 1, "exclusion_radius": 0.05})
+    obs0, info = env.reset(seed=0)
+    env.unwrapped._picker = _Unreachable()
+    action = on_a_towel(info)
+    obs, reward, terminated, truncated, info = env.step(action)
+    assert info["rejected"] and info["failure"] == "unreachable" and info["tries"] == 0
+    assert (reward, terminated, truncated, info["replans_left"]) == (0.0, False, False, 1)
+    masked = (obs0["depth"] > 0) & (obs["depth"] == 0)
+    assert masked.any() and not ((obs0["depth"] == 0) & (obs["depth"] > 0)).any()
+    u, v = info["grasp"]["pixel"]
+    assert obs["depth"][v, u] == 0  # the rejected spot itself is gone
+    # the same spot again has no depth left; the nearest valid pixel within hole_radius may
+    # still be inside the masked disc's rim, so aim at an unmasked towel pixel instead
+    rows, cols = np.nonzero((info["towel_ids"] > 0) & (obs["depth"] > 0))
+    h, w = obs["depth"].shape
+    other = np.array([2 * cols[0] / (w - 1) - 1, 2 * rows[0] / (h - 1) - 1, 0.0], np.float32)
+    obs, reward, terminated, truncated, info = env.step(other)
+    assert not info["rejected"] and info["failure"] == "unreachable" and info["tries"] == 1
+    assert info["record"]["replans"] == 1 and info["record"]["planner"] == "action"
+    env.close()

@@ -45,16 +45,23 @@ class CampaignResult:
 
 
 def identity(kind: str, specs: list[ExperimentSpec]) -> dict:
-    """What a resumed run must match: every experiment, and the physics presets by value (a
-    preset whose settings changed between sessions must not mix into one run)."""
+    """What a resumed run must match: every experiment, the physics presets by value, and
+    the whole resolved settings of every experiment's stack (``towelsim.stack``): a
+    default changed between sessions (a preset's, the sensor's, a planner's, a towel
+    kind's, the replanning's) must not mix into one run."""
     from towelsim.presets import get_preset
 
     presets = {s.physics: dataclasses.asdict(get_preset(s.physics)) for s in specs}
     presets = json.loads(json.dumps(presets))  # as read back from run.json (lists, not tuples)
+    stacks = {}
+    for s in specs:
+        tree = s.stack().tree(seed=False)  # the pile seed is the experiment's, above
+        stacks[json.dumps(tree, sort_keys=True)] = tree
     return {
         "kind": kind,
         "experiments": [dataclasses.asdict(s) for s in specs],
         "presets": presets,
+        "stacks": [stacks[k] for k in sorted(stacks)],
     }
 
 
@@ -124,7 +131,25 @@ def _difference(saved: dict, ident: dict) -> str:
             return f"{y['arm']} experiment {y['experiment']} differs in {', '.join(diff)}"
     if old.get("presets") != ident.get("presets"):
         return "a physics preset of the same name with other settings"
-    return "different settings"
+    if "stacks" not in old:
+        return (
+            "a run begun before towelsim recorded every setting of a run; resume it with "
+            f"the towelsim revision it began under ({saved.get('git_revision', 'see run.json')})"
+        )
+    return _stack_difference(old["stacks"], ident["stacks"])
+
+
+def _stack_difference(old: list[dict], new: list[dict]) -> str:
+    """Which settings of the resolved stacks differ (``towelsim.stack.StackSpec.tree``)."""
+    from towelsim.stack import differences
+
+    if len(old) != len(new):
+        return f"{len(old)} distinct stack settings, not {len(new)}"
+    paths = sorted({p for a, b in zip(old, new, strict=True) for p in differences(a, b)})
+    if not paths:
+        return "different settings"
+    shown = ", ".join(paths[:6]) + (f" and {len(paths) - 6} more" if len(paths) > 6 else "")
+    return f"other settings of {shown}"
 
 
 def run_campaign(

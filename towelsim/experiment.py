@@ -101,59 +101,61 @@ class _Job:
     """The state of one running experiment."""
 
     def __init__(self, spec: ExperimentSpec, run_dir: Path, exp_dir: Path, report, deadline=None):
-        from towelsim.grasp import Picker
-        from towelsim.presets import get_preset
         from towelsim.scene import TowelScene, make_pile
-        from towelsim.trial import TrialRunner
+        from towelsim.stack import build
 
         spec.validate()
         self.spec, self.exp_dir, self.report = spec, exp_dir, report
         self.deadline = deadline
         self.run_dir = run_dir
         self.log = run_dir / LOG
-        preset = get_preset(spec.physics)
-        cfg = preset.scene_config(
-            scene=spec.scene,
-            towel=spec.towel,
-            num_towels=spec.towels,
-            seed=spec.pile_seed,
-            robot=True,
-        )
+        stack_spec = spec.stack()
+        cfg = stack_spec.scene
         saved = checkpoint.load_checkpoint(exp_dir)
         self.started = time.perf_counter()
         if saved is None:
             if piles.is_shared(run_dir, spec):
-                self.scene, reused = piles.settled_pile(run_dir, spec, cfg)
+                scene, reused = piles.settled_pile(run_dir, spec, cfg)
             else:
-                self.scene, reused = make_pile(cfg), False
-            info = {**self.scene.settle_info, "reused": reused}
+                scene, reused = make_pile(cfg), False
+            info = {**scene.settle_info, "reused": reused}
             self.result = ExperimentResult(spec, [], pile=info)
         else:
-            self.scene = TowelScene(cfg)
-            self.scene.load(exp_dir / saved["state"])
+            scene = TowelScene(cfg)
+            scene.load(exp_dir / saved["state"])
             self.result = ExperimentResult.from_dict(saved["result"])
-        picker = Picker(self.scene, preset.pick_config(spec.grasp_model))
         rng = np.random.default_rng(spec.camera_seed)
-        self.runner = TrialRunner(self.scene, spec.planner, rng=rng, picker=picker)
+        self.runner = build(stack_spec, scene=scene, rng=rng).runner
+        self.scene = scene
         if saved is None:
             self._commit()
         else:
             self.runner.set_rng_state(saved["camera_rng"])
         self.runner.on_plan = self._keep_view
         self._view = None
+        self._refilled = False
 
     def run(self) -> ExperimentResult:
-        while not self._finished():
-            _check_deadline(self.deadline, self.spec, len(self.result.records))
-            refilled = self._refill_if_empty()
-            record = json.loads(self.runner.one_try(len(self.result.records)).to_json())
+        from towelsim.trial import drive
+
+        for try_record in drive(self.runner, self._stop_before, len(self.result.records)):
+            record = json.loads(try_record.to_json())
             self._picture(record)
             self.result.records.append(record)
-            self._log(record, refilled)
+            self._log(record, self._refilled)
             self._commit()
             if self.report is not None:
                 self.report.put((self.spec.key, record))
         return self.result
+
+    def _stop_before(self, k: int) -> bool:
+        """Before try ``k``: is the experiment over? If not, the deadline is checked and an
+        empty pile of the fixed-tries protocol refilled."""
+        if self._finished():
+            return True
+        _check_deadline(self.deadline, self.spec, k)
+        self._refilled = self._refill_if_empty()
+        return False
 
     def _finished(self) -> bool:
         spec, result = self.spec, self.result

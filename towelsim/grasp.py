@@ -159,7 +159,7 @@ class Picker:
         self.cfg = cfg or PickConfig()
         self.cfg.validate()
         self.robot = scene.robot
-        self.ik = RobotIK(scene.layout)
+        self.ik = RobotIK(scene.layout, scene.robot_config)
         self.pinch = Pinch(scene, self.cfg.pinch) if self.cfg.grasp_model == "pinch" else None
         if self.pinch is None:
             self.robot.set_pad_friction(scene.model, None)

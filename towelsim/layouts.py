@@ -58,6 +58,7 @@ class Layout:
             "other basket", Figure 1i): beside the support, out of every pile's footprint,
             high enough that a towel hanging from the pads by its corner clears the support
             (a top-down pose the UR5e reaches at every closing angle).
+        wording: where the towels lie, in a report's words ("in the laundry basket").
     """
 
     name: str
@@ -69,6 +70,7 @@ class Layout:
     camera_height: float
     bounds: Box
     carry_point: tuple[float, float, float]
+    wording: str = ""
 
 
 BASKET = Layout(
@@ -82,6 +84,7 @@ BASKET = Layout(
     # wide enough for a towel hanging from the carry point beside the basket
     bounds=Box(lo=(-1.0, -1.0, -0.05), hi=(1.0, 1.0, 1.5)),
     carry_point=(0.50, -0.30, 0.85),  # beyond the +x wall, 55 cm above the rim
+    wording="in the laundry basket",
 )
 
 TABLE = Layout(
@@ -94,6 +97,7 @@ TABLE = Layout(
     camera_height=1.55,
     bounds=Box(lo=(-1.5, -1.5, -0.05), hi=(1.5, 1.5, 2.5)),
     carry_point=(0.40, -0.60, 1.30),  # beyond the near edge, beside the robot, 55 cm up
+    wording="on the table",
 )
 
 LAYOUTS: dict[str, Layout] = {layout.name: layout for layout in (BASKET, TABLE)}

@@ -36,7 +36,7 @@ from towelsim import checkpoint, runfiles
 from towelsim.campaign import RUN_FILE, claim_run_dir, install_hint, recorded_mujoco
 from towelsim.errors import ConfigError
 from towelsim.experiment import LOG
-from towelsim.study import experiment_key
+from towelsim.study import ExperimentSpec, experiment_key
 
 MERGED = "merged_from"
 _SOURCE_META = ("command", "started_utc", "git_revision", "machine", "versions")
@@ -128,8 +128,26 @@ def _matching(ident: dict, theirs: dict, source: Path) -> list[str]:
                 f"{source}: physics preset {name!r} had other settings there; its tries are "
                 "not tries of this run"
             )
+        _same_stack(source, theirs, ours[key])
         keys.append(key)
     return keys
+
+
+def _same_stack(source: Path, theirs: dict, spec: dict) -> None:
+    """The source's run resolved this experiment's settings as this run does
+    (``towelsim.stack.StackSpec.tree``), or its tries are not tries of this run."""
+    if "stacks" not in theirs:
+        raise ConfigError(
+            f"{source} was begun before towelsim recorded every setting of a run, so its "
+            "tries cannot be shown to be tries of this run; finish it with the towelsim "
+            "revision it began under (its run.json says which) and report it on its own"
+        )
+    tree = ExperimentSpec(**spec).stack().tree(seed=False)
+    if tree not in theirs["stacks"]:
+        raise ConfigError(
+            f"{source}: experiment {experiment_key(spec['arm'], spec['experiment'])} was run "
+            "with other settings there (towelsim.stack); its tries are not tries of this run"
+        )
 
 
 def _same_mujoco(source: Path, theirs: dict, ours: dict) -> None:

@@ -133,9 +133,13 @@ def table_markdown(number: int, results: list[ExperimentResult], paper, notes: l
 def setting_text(spec, paper) -> str:
     if spec is None:
         return "no experiment finished"
-    towel = {"towel": "white towels", "square_towel": "white square towels"}.get(spec.towel)
-    where = "on the table" if spec.scene == "table" else "in the laundry basket"
-    return f"picking the {towel or spec.towel} {where} with {spec.planner}"
+    from towelsim.layouts import LAYOUTS
+    from towelsim.towels import TOWEL_KINDS
+
+    kind, layout = TOWEL_KINDS.get(spec.towel), LAYOUTS.get(spec.scene)
+    towel = (kind.label if kind else "") or f"{spec.towel} towels"
+    where = (layout.wording if layout else "") or f"in the {spec.scene} scene"
+    return f"picking the {towel} {where} with {spec.planner}"
 
 
 def _protocol_line(spec) -> str:

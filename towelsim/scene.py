@@ -21,6 +21,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from importlib import resources
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -30,6 +31,9 @@ from towelsim.errors import ConfigError
 from towelsim.layouts import Layout, get_layout
 from towelsim.stability import StabilityMonitor
 from towelsim.towels import TowelKind, get_towel_kind
+
+if TYPE_CHECKING:
+    from towelsim.robot import RobotConfig
 
 #: Version of the files written by TowelScene.save (2: with the sleep flag; 3: a robot
 #: scene holds the pinch model's bindings, whose switches are part of the state).
@@ -112,6 +116,9 @@ class SceneConfig:
         seed: seed of the pile.
         mesh_spacing: target distance between towel vertices (m); sets the flex grid.
         robot: add the UR5e with its gripper (``towelsim.robot``), at its stand-by pose.
+        arm: where the robot stands and how its gripper is used (``RobotConfig``: mount,
+            opening, grip force, IK tolerances); ``None``: the scene's default
+            (``towelsim.robot.robot_config``).
     """
 
     scene: str = "basket"
@@ -123,8 +130,11 @@ class SceneConfig:
     crumple: CrumpleConfig = dataclasses.field(default_factory=CrumpleConfig)
     physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
     settle: SettleConfig = dataclasses.field(default_factory=SettleConfig)
+    arm: RobotConfig | None = None
 
     def validate(self) -> None:
+        if self.arm is not None:
+            self.arm.validate()
         get_layout(self.scene)
         get_towel_kind(self.towel)
         if not 0 <= self.num_towels <= 50:
@@ -232,7 +242,7 @@ class TowelScene:
         if cfg.robot:
             from towelsim.robot import attach_robot
 
-            attach_robot(self.spec, self.layout)
+            attach_robot(self.spec, self.layout, cfg.arm)
             _add_pinch_bindings(self.spec, cfg)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -240,7 +250,7 @@ class TowelScene:
         if cfg.robot:
             from towelsim.robot import RobotHandle
 
-            self.robot = RobotHandle(self.model)
+            self.robot = RobotHandle(self.model, self.robot_config.prefix)
             self.robot.reset_home(self.model, self.data)
         self.rng = np.random.default_rng(cfg.seed)
         mujoco.mj_forward(self.model, self.data)
@@ -486,6 +496,13 @@ class TowelScene:
             self.model.opt.enableflags &= ~bit
 
     @property
+    def robot_config(self):
+        """The robot's ``RobotConfig``: ``cfg.arm``, or the scene's default."""
+        from towelsim.robot import robot_config
+
+        return self.cfg.arm if self.cfg.arm is not None else robot_config(self.layout)
+
+    @property
     def sleep_enabled(self) -> bool:
         return bool(self.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP))
 
@@ -608,7 +625,8 @@ def _add_pinch_bindings(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
 
     nx, ny = get_towel_kind(cfg.towel).grid_count(cfg.mesh_spacing)
     bodies = [f"{towel_name(i)}_{k}" for i in range(cfg.num_towels) for k in range(nx * ny)]
-    fingers = (rn.scoped(rn.LEFT_FINGER), rn.scoped(rn.RIGHT_FINGER))
+    prefix = cfg.arm.prefix if cfg.arm is not None else rn.PREFIX
+    fingers = (rn.scoped(rn.LEFT_FINGER, prefix), rn.scoped(rn.RIGHT_FINGER, prefix))
     add_binding_pool(spec, fingers, bodies)
 
 

@@ -66,6 +66,21 @@ class ExperimentSpec:
         """A file-name-safe id, unique within a run."""
         return experiment_key(self.arm, self.experiment)
 
+    def stack(self):
+        """The experiment's resolved :class:`~towelsim.stack.StackSpec` (its pile seed
+        included; the camera seed is the runner's generator, not a setting)."""
+        from towelsim.stack import StackSpec
+
+        return StackSpec.from_preset(
+            self.physics,
+            scene=self.scene,
+            towel=self.towel,
+            num_towels=self.towels,
+            seed=self.pile_seed,
+            grasp_model=self.grasp_model,
+            planner=self.planner,
+        )
+
     def validate(self) -> None:
         if self.protocol not in PROTOCOLS:
             raise ConfigError(f"unknown protocol {self.protocol!r}; choose from {PROTOCOLS}")

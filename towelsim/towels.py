@@ -60,6 +60,7 @@ class TowelKind:
     Attributes:
         name: registry name used on the command line.
         description: what it stands for in the paper.
+        label: the paper's name for a pile of them, in a report ("white towels").
         size: (length, width) of the flat towel in metres.
         mass_per_area: areal density in kg/m² (GSM / 1000).
         thickness: geometric thickness in metres; the collision radius is half of it.
@@ -82,6 +83,7 @@ class TowelKind:
     friction: float = 0.6
     damping: float = 0.002
     bending_yield_curvature: float = 100.0
+    label: str = ""
 
     @property
     def area(self) -> float:
@@ -128,6 +130,7 @@ class TowelKind:
 TOWEL = TowelKind(
     name="towel",
     description='the paper\'s "white towel": a 30 x 50 cm terry face towel',
+    label="white towels",
     size=(0.50, 0.30),
     mass_per_area=0.450,
     thickness=0.004,
@@ -138,6 +141,7 @@ TOWEL = TowelKind(
 SQUARE_TOWEL = TowelKind(
     name="square_towel",
     description='the paper\'s "white square towel": a thinner 30 x 30 cm terry square towel',
+    label="white square towels",
     size=(0.30, 0.30),
     mass_per_area=0.300,
     thickness=0.0025,

@@ -39,19 +39,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.grasp import Picker
-    from towelsim.presets import get_preset
-    from towelsim.scene import make_pile
-    from towelsim.trial import TrialRunner, run_tries
+    from towelsim.stack import StackSpec, build
+    from towelsim.trial import run_tries
 
-    preset = get_preset(args.physics)
-    cfg = preset.scene_config(
-        scene=args.scene, towel=args.towel, num_towels=args.towels, seed=args.seed, robot=True
+    spec = StackSpec.from_preset(
+        args.physics,
+        scene=args.scene,
+        towel=args.towel,
+        num_towels=args.towels,
+        seed=args.seed,
+        grasp_model=args.grasp_model,
+        planner=args.planner,
     )
-    cfg.validate()
-    scene = make_pile(cfg, progress=not args.quiet)
-    picker = Picker(scene, preset.pick_config(args.grasp_model))
-    runner = TrialRunner(scene, args.planner, picker=picker)
+    cfg = spec.scene
+    stack = build(spec, progress=not args.quiet)
+    scene, runner = stack.scene, stack.runner
     camera = None
     if args.video:
         from towelsim.video import SideCamera
@@ -65,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         camera.save_strip(args.out / "tries_strip.png", count=8)
     summary = {
         "config": dataclasses.asdict(cfg),
+        "settings_digest": spec.digest(),
         "planner": args.planner,
         "physics": args.physics,
         "grasp_model": args.grasp_model,
