@@ -26,7 +26,7 @@ from towelsim import checkpoint, piles, runfiles
 from towelsim.errors import ConfigError, RunStopped
 from towelsim.executors import run_all
 from towelsim.experiment import LOG, ExperimentResult, experiment_dir
-from towelsim.study import FIXED_TRIES, ExperimentSpec
+from towelsim.study import FIXED_TRIES, ExperimentSpec, experiment_key
 
 RUN_FILE = "run.json"
 
@@ -214,7 +214,7 @@ def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> Camp
     run_dir = Path(run_dir)
     if not (run_dir / RUN_FILE).exists():
         raise ConfigError(f"{run_dir} holds no run ({RUN_FILE} is missing)")
-    claim_run_dir(run_dir, identity(kind, specs), {})  # the file exists: this only checks
+    _same_experiments(run_dir, checkpoint.read_json(run_dir / RUN_FILE), kind, specs)
     results = {}
     for spec in specs:
         data = checkpoint.read_result(experiment_dir(run_dir, spec))  # plain or packed
@@ -222,6 +222,24 @@ def read_finished(kind: str, specs: list[ExperimentSpec], run_dir: Path) -> Camp
             results[spec.key] = ExperimentResult.from_dict(data)
     tries = sum(len(r.records) for r in results.values())
     return CampaignResult(results, {}, 0.0, tries, 0)
+
+
+def _same_experiments(run_dir: Path, saved: dict, kind: str, specs: list) -> None:
+    """A report reads what a run recorded, so it needs the run's experiments (kind and
+    keys), not today's settings: a run made by older code, whose identity lacks a setting
+    recorded since, still reports (its ``run.json`` says how it was made); resuming it is
+    what :func:`claim_run_dir` refuses."""
+    old = saved.get("identity") or {}
+    if old.get("kind") != kind:
+        raise ConfigError(f"{run_dir} holds a {old.get('kind')} run, not a {kind} run")
+    have = {experiment_key(e["arm"], e["experiment"]) for e in old.get("experiments", [])}
+    want = {s.key for s in specs}
+    if have != want:
+        extra, missing = sorted(have - want), sorted(want - have)
+        raise ConfigError(
+            f"{run_dir} holds other experiments (not asked for: {extra[:4]}, not there: "
+            f"{missing[:4]}); report it with the arguments it was run with"
+        )
 
 
 def read_for_report(

@@ -69,12 +69,14 @@ def run_experiment(
     run_dir = Path(run_dir)
     exp_dir = experiment_dir(run_dir, spec)
     done = exp_dir / checkpoint.RESULT
-    if done.exists():
-        return ExperimentResult.from_dict(checkpoint.read_json(done))
+    finished = checkpoint.read_result(exp_dir)  # plain or packed (towelsim.runfiles)
+    if finished is not None:
+        return ExperimentResult.from_dict(finished)
     _check_deadline(deadline, spec)  # not even a pile is built after it
     with checkpoint.exclusive(exp_dir):  # waits for a dying run still on this experiment
-        if done.exists():
-            return ExperimentResult.from_dict(checkpoint.read_json(done))
+        finished = checkpoint.read_result(exp_dir)
+        if finished is not None:
+            return ExperimentResult.from_dict(finished)
         job = _Job(spec, run_dir, exp_dir, report, deadline)
         try:
             result = job.run()
