@@ -26,7 +26,7 @@ from gymnasium import spaces
 from towelsim.planners.base import CameraPose, Grasp, Intrinsics, fold_angle
 
 from towelsim.errors import TowelsimError
-from towelsim.layouts import Box
+from towelsim.sim.layouts import Box
 
 from .config import TowelPickConfig
 
@@ -79,7 +79,7 @@ class ExecutedGrasp:
     width: float
 
     def as_grasp(self, camera: CameraPose) -> Grasp:
-        """The planners' :class:`Grasp` of this action (what ``towelsim.trial.PickTry``
+        """The planners' :class:`Grasp` of this action (what ``towelsim.runs.trial.PickTry``
         executes and records; its closing direction is :attr:`closing`)."""
         return Grasp(
             self.position, self.approach, self.w, self.width, "action", camera.rotation[:, 0]

@@ -12,10 +12,10 @@ import dataclasses
 from pathlib import Path
 
 from towelsim.errors import ConfigError
-from towelsim.replan import ReplanConfig
+from towelsim.runs.replan import ReplanConfig
 
 #: D435 depth resolutions the sensor model supports (the keys of
-#: ``towelsim.sensor.RESOLUTIONS``, repeated so that a config imports no MuJoCo; a test
+#: ``towelsim.sensing.sensor.RESOLUTIONS``, repeated so that a config imports no MuJoCo; a test
 #: keeps the two equal)
 SENSOR_RESOLUTIONS = ((1280, 720), (848, 480), (640, 480), (640, 360), (480, 270), (424, 240))
 
@@ -28,9 +28,9 @@ class TowelPickConfig:
         scene: "basket" or "table".
         towel: towel kind ("towel" = white towel, "square_towel" = white square towel).
         num_towels: towels dropped into the pile at every reset.
-        preset: physics preset name (``towelsim.presets``); ``None`` = the default preset.
+        preset: physics preset name (``towelsim.sim.presets``); ``None`` = the default preset.
         grasp_model: how cloth between the pads is held: ``"pinch"`` (the default) or
-            ``"contact"`` (``towelsim.grasp``).
+            ``"contact"`` (``towelsim.robot.grasp``).
         resolution: D435 depth mode, one of :data:`SENSOR_RESOLUTIONS` (848 x 480 default).
         decimation: the observed depth is the D435 frame decimated by this factor (median
             of the valid pixels of each block, like librealsense's decimation filter); 1, 2,
@@ -57,7 +57,7 @@ class TowelPickConfig:
             runs; turn off where infos are compared, e.g. ``check_env``).
         render_size: (width, height) of the ``rgb_array`` side view.
         replan: what a step does with a grasp the arm cannot execute, the benchmark's
-            rule (``towelsim.trial.ReplanConfig``, default the same as ``towelsim
+            rule (``towelsim.runs.trial.ReplanConfig``, default the same as ``towelsim
             reproduce``): the grasp is rejected before the arm moves, the step is not a
             try (reward 0, ``info["rejected"]``, the same frame observed again with the
             points near the rejected approach axis masked out), and after
@@ -121,7 +121,7 @@ class TowelPickConfig:
                 f"resolution must be one of {list(SENSOR_RESOLUTIONS)} (the D435 modes the "
                 f"sensor model renders), got {self.resolution}; use decimation for less"
             )
-        from towelsim.grasp import GRASP_MODELS
+        from towelsim.robot.grasp import GRASP_MODELS
 
         if self.grasp_model not in GRASP_MODELS:
             raise ConfigError(

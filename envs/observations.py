@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 from towelsim.planners.base import Intrinsics
 
-from towelsim.sensor import D435Config, NoiseConfig, deproject
+from towelsim.sensing.sensor import D435Config, NoiseConfig, deproject
 
 from .actions import ViewGeometry
 from .config import TowelPickConfig
@@ -106,8 +106,8 @@ def with_decimation(view: ViewGeometry, cfg: TowelPickConfig) -> ViewGeometry:
 def mask_axis(depth: np.ndarray, view: ViewGeometry, grasp, radius: float) -> np.ndarray:
     """``depth`` with 0 (no depth) wherever the deprojected point lies within ``radius``
     of ``grasp``'s approach axis: the observed image's form of
-    ``towelsim.replan.without_axis``, which removes those points from a planner's cloud."""
-    from towelsim.replan import off_axis_distance
+    ``towelsim.runs.replan.without_axis``, which removes those points from a planner's cloud."""
+    from towelsim.runs.replan import off_axis_distance
 
     cloud = deproject(depth, view.intrinsics).reshape(-1, 3)
     valid = np.isfinite(cloud).all(axis=1)

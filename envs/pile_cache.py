@@ -17,7 +17,7 @@ from pathlib import Path
 
 import mujoco
 
-from towelsim.scene import SceneConfig, TowelScene, make_pile
+from towelsim.sim.scene import SceneConfig, TowelScene, make_pile
 
 
 def default_directory() -> Path:

@@ -22,7 +22,7 @@ from gymnasium import spaces
 
 from towelsim import planners
 from towelsim.errors import ConfigError
-from towelsim.sensor import deproject
+from towelsim.sensing.sensor import deproject
 
 from .actions import ViewGeometry, action_from_grasp
 from .config import TowelPickConfig
@@ -47,7 +47,7 @@ class PlannerPolicy:
     When the planner finds no grasp (``NoGrasp``; ``last_reason`` says why), the action
     is :func:`no_grasp_action`, the image corner (-1, -1): it lies outside the ROI of both
     scenes, so the environment scores a ``no_grasp`` try without moving the robot, as
-    ``towelsim.trial.TrialRunner`` does.
+    ``towelsim.runs.trial.TrialRunner`` does.
     """
 
     def __init__(

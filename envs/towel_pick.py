@@ -10,12 +10,12 @@ import numpy as np
 from towelsim.planners.base import NoGrasp
 
 from towelsim.errors import SimulationUnstableError
-from towelsim.grasp import Picker
-from towelsim.presets import get_preset
-from towelsim.scene import TowelScene
-from towelsim.sensor import D435
-from towelsim.stack import StackSpec, build
-from towelsim.trial import PickTry
+from towelsim.robot.grasp import Picker
+from towelsim.runs.stack import StackSpec, build
+from towelsim.runs.trial import PickTry
+from towelsim.sensing.sensor import D435
+from towelsim.sim.presets import get_preset
+from towelsim.sim.scene import TowelScene
 
 from .actions import ViewGeometry, action_space, grasp_from_action
 from .config import TowelPickConfig
@@ -42,14 +42,14 @@ class TowelPickEnv(gym.Env):
     The paper's setting (Wang et al., *Picking Towels in Point Clouds*, Sensors 2019): a
     pile of terry towels (MuJoCo flex cloth) in a laundry basket or on a table, a D435
     looking straight down, and a UR5e with a two-finger gripper. Every step is
-    one pick try, executed by the grasp primitive ``towelsim.grasp.Picker``: pre-grasp
+    one pick try, executed by the grasp primitive ``towelsim.robot.grasp.Picker``: pre-grasp
     10 cm above the grasp, a straight descent along the camera's optical axis to 10 mm
     past the grasp point, closing under a 20 N force limit, a 40 cm lift, the carry
     beside the support, a 1 s hold, GN read, the picked towels taken out of the scene,
     the pile re-settles. Cloth between the pads is held by the config's grasp model
     (``grasp_model``: ``pinch``, the default, a friction-limited pinch with Coulomb's
     limit, or ``contact``, MuJoCo's contact friction alone). The physics is the named
-    preset's (``towelsim.presets``); nothing is scripted.
+    preset's (``towelsim.sim.presets``); nothing is scripted.
 
     ## Action Space
 
@@ -95,14 +95,14 @@ class TowelPickEnv(gym.Env):
 
     A grasp the arm cannot execute (out of reach, or its descent would touch the basket)
     is handled as ``towelsim reproduce`` handles it (``replan``, a
-    ``towelsim.trial.ReplanConfig``, the benchmark's by default): it is rejected before
+    ``towelsim.runs.trial.ReplanConfig``, the benchmark's by default): it is rejected before
     the arm moves, and the step is *not a try*: reward 0, ``info["rejected"] = True``,
     ``info["failure"] = "unreachable"``, the try counter unchanged, and the observation is
     the same frame with the pixels near the rejected approach axis set to 0 (no depth), as
     the benchmark's replanning removes those points from its planner's cloud. After
     ``max_replans`` rejections in a row the next unreachable grasp is scored as the try.
     Every step and the benchmark's runner make their tries with one primitive,
-    ``towelsim.trial.PickTry``: for the same pile, grasp and camera noise, ``info["record"]``
+    ``towelsim.runs.trial.PickTry``: for the same pile, grasp and camera noise, ``info["record"]``
     is the record ``towelsim reproduce`` writes to ``tries.jsonl``.
 
     ## Episode End
@@ -124,7 +124,7 @@ class TowelPickEnv(gym.Env):
     D435 depth at the sensor resolution, float32 m).
 
     ``info`` of every step: ``gn``, ``lifted`` (towel ids), ``failure`` (a
-    ``towelsim.outcome.Failure`` value), ``grasp`` (the executed grasp: pixel, world
+    ``towelsim.robot.outcome.Failure`` value), ``grasp`` (the executed grasp: pixel, world
     position, approach, closing direction, w, width; ``None`` if not executed),
     ``detail``, ``rejected``, ``record`` (the try's ``TryRecord`` as a dict, wall times
     only with ``info_timings``; absent on a rejected step, which has ``replans_left``),
@@ -139,7 +139,7 @@ class TowelPickEnv(gym.Env):
       (``grasp_model="pinch"``, piles built intersection-free, GN read after the carry),
       rewards differ from the first v0 runs; ``grasp_model="contact"`` gives the friction
       grasp of those runs (piles then differ: ``intersection_free_drop``). Since the one
-      try primitive (``towelsim.trial.PickTry``), an unreachable grasp is a rejected step,
+      try primitive (``towelsim.runs.trial.PickTry``), an unreachable grasp is a rejected step,
       not a try, as in the benchmark (``replan``); ``replan={"max_replans": 0}`` gives the
       earlier behaviour. ``info`` gained ``rejected`` and ``record``.
     """
@@ -251,7 +251,7 @@ class TowelPickEnv(gym.Env):
         return obs, 0.0, False, False, info
 
     def _record(self, record) -> dict:
-        """The try's record (``towelsim.trial.TryRecord``, as ``towelsim reproduce`` logs
+        """The try's record (``towelsim.runs.trial.TryRecord``, as ``towelsim reproduce`` logs
         it), without its wall times unless ``info_timings``."""
         out = json.loads(record.to_json())
         out["seed"] = self._pile_seed
@@ -268,7 +268,7 @@ class TowelPickEnv(gym.Env):
 
     # -- building ------------------------------------------------------------------------------
     def stack_spec(self, pile_seed: int) -> StackSpec:
-        """The resolved settings of the pile with seed ``pile_seed`` (``towelsim.stack``):
+        """The resolved settings of the pile with seed ``pile_seed`` (``towelsim.runs.stack``):
         the same tree ``towelsim reproduce`` builds from, without a planner."""
         c = self.cfg
         return StackSpec.from_preset(
@@ -347,7 +347,7 @@ class TowelPickEnv(gym.Env):
 
     def _side_view(self) -> np.ndarray:
         if self._side is None:
-            from towelsim.video import SideCamera
+            from towelsim.sensing.video import SideCamera
 
             lookat = [0.0, 0.0, self.scene.layout.support_height + 0.1]
             self._side = SideCamera(

@@ -1,7 +1,7 @@
 """Where can the arm grasp top-down? A map of the executable grasps over a scene's ROI.
 
 For a grid of grasp points (x, y at a few heights) and grasp angles ``w``, it asks the
-motion planning of :class:`towelsim.grasp.Picker` for the pre-grasp, descent and lift, in
+motion planning of :class:`towelsim.robot.grasp.Picker` for the pre-grasp, descent and lift, in
 two ways:
 
 * ``pre-grasp first``: the arm branch is chosen at the pre-grasp pose (10 cm above), and the
@@ -45,9 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def reach_map(scene: str, heights, nx: int, ny: int, angles: int):
     """``(grid, rows)``: the grid axes and one dict per (point, angle, way)."""
-    from towelsim.grasp import Picker
-    from towelsim.robot import grasp_pose
-    from towelsim.scene import SceneConfig, TowelScene
+    from towelsim.robot.arm import grasp_pose
+    from towelsim.robot.grasp import Picker
+    from towelsim.sim.scene import SceneConfig, TowelScene
 
     world = TowelScene(SceneConfig(scene=scene, num_towels=0, robot=True))
     picker = Picker(world)
@@ -159,7 +159,7 @@ def _interior(box):
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.layouts import get_layout
+    from towelsim.sim.layouts import get_layout
 
     heights = args.heights
     if heights is None:

@@ -39,7 +39,7 @@ LEVERS: dict[str, dict] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
+    from towelsim.sim import presets
 
     parser.add_argument("--fast", choices=presets.names(), default="fast")
     parser.add_argument("--reference", choices=presets.names(), default="reference")
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     import mujoco
     from towelsim.experiments.bench_physics import pin_one_core
 
-    from towelsim import presets
+    from towelsim.sim import presets
 
     pin_one_core()
     fast, ref = presets.get_preset(args.fast), presets.get_preset(args.reference)
@@ -98,7 +98,7 @@ def with_lever(preset, lever: str):
 
 def _runner(scene, preset, planner: str):
     """The runner of ``preset`` on ``scene`` (whose physics is already the preset's)."""
-    from towelsim.stack import StackSpec, build
+    from towelsim.runs.stack import StackSpec, build
 
     c = scene.cfg
     spec = StackSpec.from_preset(
@@ -131,7 +131,7 @@ def paired_chain(args, seed: int, fast, ref) -> list[dict]:
     """On one pile built under ``ref``, each try once under ``fast`` and once under ``ref``
     from the same state; the chain goes on from ``ref``'s outcome. ``args`` gives scene,
     towel, towels, tries and planner."""
-    from towelsim.scene import make_pile
+    from towelsim.sim.scene import make_pile
 
     scene = make_pile(
         ref.scene_config(
@@ -152,7 +152,7 @@ def paired_chain(args, seed: int, fast, ref) -> list[dict]:
 
 
 def _unpaired(args, seed: int, fast, ref) -> list[dict]:
-    from towelsim.scene import make_pile
+    from towelsim.sim.scene import make_pile
 
     records = {}
     for preset in (fast, ref):
@@ -191,7 +191,7 @@ def _row(seed: int, k: int, a, b) -> dict:
 
 def summarize(rows: list[dict]) -> dict:
     """Agreement, GN shares and wall times of the paired (or matched) tries."""
-    from towelsim.outcome import gn_column
+    from towelsim.robot.outcome import gn_column
 
     n = len(rows)
     if n == 0:

@@ -20,7 +20,7 @@ import time
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
+    from towelsim.sim import presets
 
     parser.add_argument(
         "--towels",
@@ -62,8 +62,8 @@ def measure(
     preset: str = "reference",
     mesh_spacing: float | None = None,
 ) -> dict:
-    from towelsim.presets import get_preset
-    from towelsim.scene import TowelScene
+    from towelsim.sim.presets import get_preset
+    from towelsim.sim.scene import TowelScene
 
     p = get_preset(preset)
     kwargs = {} if mesh_spacing is None else {"mesh_spacing": mesh_spacing}
@@ -104,7 +104,7 @@ def measure(
 def run(args: argparse.Namespace) -> int:
     import mujoco
 
-    from towelsim.presets import get_preset
+    from towelsim.sim.presets import get_preset
 
     preset = get_preset(args.physics)  # unknown names fail here, before any work
     mesh = preset.mesh_spacing if args.mesh_spacing is None else args.mesh_spacing

@@ -21,7 +21,7 @@ PHASES = ("pre_grasp", "descend", "close", "lift", "carry_out", "hold", "carry",
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
+    from towelsim.sim import presets
 
     parser.add_argument("--towels", type=int, nargs="+", default=[1, 5, 20])
     parser.add_argument("--tries", type=int, default=3)
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
     from towelsim.experiments.bench_physics import pin_one_core
 
-    from towelsim import presets
+    from towelsim.sim import presets
 
     pin_one_core()
     chosen = [presets.get_preset(name) for name in args.physics]
@@ -91,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _pile(args, n: int, preset):
     """A settled pile (reused from ``--pile-dir`` when there), its state and build time."""
-    from towelsim.presets import REFERENCE
-    from towelsim.scene import TowelScene, make_pile
+    from towelsim.sim.presets import REFERENCE
+    from towelsim.sim.scene import TowelScene, make_pile
 
     # piles are built under the reference solver (the mesh is the preset's), so every
     # preset starts from the same state
@@ -136,7 +136,7 @@ def _append(path: Path, n: int, preset, info: dict, pile_s: float, records: list
     import dataclasses
     import json
 
-    from towelsim.outputs import jsonable
+    from towelsim.sensing.outputs import jsonable
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("a") as f:

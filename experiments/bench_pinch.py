@@ -1,6 +1,6 @@
 """``towelsim bench pinch``: the pinch grasp model checked against Coulomb's law.
 
-Two measurements and four known cases, all under the pinch model (:mod:`towelsim.pinch`):
+Two measurements and four known cases, all under the pinch model (:mod:`towelsim.robot.pinch`):
 
 * **Pull-out.** A square towel hangs as one flat layer between the open pads (the arm holds
   the gripper still, 1.2 m above the floor, pointing down), weightless (gravity
@@ -10,7 +10,7 @@ Two measurements and four known cases, all under the pinch model (:mod:`towelsim
   for one layer across both pads is ``capacity = 2 μ_pad F_n`` with ``F_n`` the grip
   force measured at the capture; ``pullout_N`` is the pull at which the last binding let
   go. The same at half the grip force (the actuator's force limit halved) must give half.
-* **Known cases** (:mod:`towelsim.known_cases`): a fold lifts one towel (GN 1), a flat towel
+* **Known cases** (:mod:`towelsim.sim.known_cases`): a fold lifts one towel (GN 1), a flat towel
   none (GN 0), two towels folded together both (GN 2), and the fold with μ = 0 (pads and
   cloth) none.
 
@@ -66,9 +66,9 @@ class Pullout:
 def hanging_towel_scene(pinch_cfg=None):
     """A table scene whose gripper, open, holds still at :data:`HOLD_POINT` with a square
     towel hanging flat between its pads, weightless; returns (scene, picker)."""
-    from towelsim.grasp import PickConfig, Picker
-    from towelsim.robot import top_down_pose
-    from towelsim.scene import SceneConfig, TowelScene
+    from towelsim.robot.arm import top_down_pose
+    from towelsim.robot.grasp import PickConfig, Picker
+    from towelsim.sim.scene import SceneConfig, TowelScene
 
     scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
     cfg = PickConfig(resettle=False, pinch=pinch_cfg) if pinch_cfg else PickConfig(resettle=False)
@@ -120,9 +120,9 @@ def pullout(grip_force: float | None = None, rate: float = 10.0, pinch_cfg=None)
 
 def case_gn(name: str) -> int:
     """GN of a known case under the pinch model (``frictionless_fold``: the fold, μ = 0)."""
-    from towelsim.grasp import PickConfig
-    from towelsim.known_cases import run_case
-    from towelsim.pinch import PinchConfig
+    from towelsim.robot.grasp import PickConfig
+    from towelsim.robot.pinch import PinchConfig
+    from towelsim.sim.known_cases import run_case
 
     if name == "frictionless_fold":
         return run_case("fold", PickConfig(pinch=PinchConfig(mu_pad=0.0, mu_cloth=0.0))).gn
@@ -130,8 +130,8 @@ def case_gn(name: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.pinch import PinchConfig
-    from towelsim.towels import get_towel_kind
+    from towelsim.robot.pinch import PinchConfig
+    from towelsim.sim.towels import get_towel_kind
 
     cfg = PinchConfig()
     full = pullout(rate=args.rate)

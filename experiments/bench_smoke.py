@@ -16,8 +16,8 @@ PHASES = ("pre_grasp", "descend", "close", "lift", "carry_out", "hold", "carry",
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
-    from towelsim.executors import default_workers
+    from towelsim.runs.executors import default_workers
+    from towelsim.sim import presets
 
     parser.add_argument("--out", type=Path, default=Path("out/bench-smoke"))
     parser.add_argument("--workers", type=int, default=default_workers())
@@ -65,8 +65,8 @@ def expected_outputs_missing(out: Path) -> list[str]:
 
 
 def read_tries(run_dir: Path) -> list[dict]:
-    """The run's tries (``towelsim.runfiles.read_tries``: the log plain or packed)."""
-    from towelsim import runfiles
+    """The run's tries (``towelsim.runs.runfiles.read_tries``: the log plain or packed)."""
+    from towelsim.runs import runfiles
 
     return runfiles.read_tries(run_dir)
 

@@ -2,7 +2,7 @@
 
 For each seeded pile, the towel with the pile's highest vertex is bound to the pads at that
 vertex (whatever the capture test says: this measures the pile, not the planner), lifted,
-carried and counted as a pick try is (``towelsim.grasp``, pinch model). Piles are built
+carried and counted as a pick try is (``towelsim.robot.grasp``, pinch model). Piles are built
 twice, with the drops under the constraint contact and under MuJoCo's intersection-free
 contact (``PhysicsConfig.intersection_free_drop``), and the study prints per pile the
 towels carried, the towel-towel contact normal force of the settled pile over its weight
@@ -46,8 +46,8 @@ def pile_stress(scene) -> tuple[float, float]:
 
 def lift_top_towel(scene, pick_cfg) -> dict:
     """Bind the towel with the pile's highest vertex to the pads there, lift, carry, count."""
-    from towelsim.grasp import Picker
-    from towelsim.known_cases import ACROSS, DOWN
+    from towelsim.robot.grasp import Picker
+    from towelsim.sim.known_cases import ACROSS, DOWN
 
     top = max(scene.in_pile, key=lambda i: scene.vertices(i)[:, 2].max())
     vertex = int(np.argmax(scene.vertices(top)[:, 2]))
@@ -66,8 +66,8 @@ def lift_top_towel(scene, pick_cfg) -> dict:
 
 
 def study_pile(args, seed: int, contact: str) -> dict:
-    from towelsim.presets import get_preset
-    from towelsim.scene import make_pile
+    from towelsim.sim.presets import get_preset
+    from towelsim.sim.scene import make_pile
 
     preset = get_preset(args.physics)
     physics = dataclasses.replace(preset.physics, intersection_free_drop=CONTACTS[contact])

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from towelsim.outputs import jsonable
+from towelsim.sensing.outputs import jsonable
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,8 +56,8 @@ def pile_rows(args, spacing: float, seed: int) -> list[dict]:
     """The tries on one seeded pile at one mesh spacing."""
     import dataclasses
 
-    from towelsim.presets import get_preset
-    from towelsim.stack import StackSpec, build
+    from towelsim.runs.stack import StackSpec, build
+    from towelsim.sim.presets import get_preset
 
     preset = dataclasses.replace(get_preset(args.physics), mesh_spacing=spacing)
     spec = StackSpec.from_preset(
@@ -100,9 +100,9 @@ def pile_rows(args, spacing: float, seed: int) -> list[dict]:
 
 
 def done_piles(path: Path) -> set[tuple[float, int]]:
-    """(spacing, seed) of the piles the log (plain or packed, ``towelsim.checkpoint``)
+    """(spacing, seed) of the piles the log (plain or packed, ``towelsim.runs.checkpoint``)
     holds."""
-    from towelsim.checkpoint import read_text
+    from towelsim.runs.checkpoint import read_text
 
     keys = set()
     for line in (read_text(path) or "").splitlines():
@@ -114,7 +114,7 @@ def done_piles(path: Path) -> set[tuple[float, int]]:
 
 def summary(rows: list[dict]) -> str:
     """A markdown table per spacing: GN shares, success with its interval, pinch, speed."""
-    from towelsim.stats import wilson
+    from towelsim.reporting.stats import wilson
 
     lines = [
         "| mesh spacing | tries | GN = 0/1/2+ | success (GN = 1), Wilson 95 % | "
@@ -136,8 +136,8 @@ def summary(rows: list[dict]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.checkpoint import unpack_file
-    from towelsim.runfiles import read_tries
+    from towelsim.runs.checkpoint import unpack_file
+    from towelsim.runs.runfiles import read_tries
 
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "tries.jsonl"

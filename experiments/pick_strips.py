@@ -6,7 +6,7 @@ Success: a grasp across the crease of a folded square towel (GN = 1). Failure: a
 the centre of the same towel lying flat, the paper's "flat top" failure (GN = 0). Both on
 the table, with the UR5e, at the default physics settings and grasp model (the pinch: the
 success is carried to the table's carry point beside it before GN is read); the known
-cases are those of ``tests/test_pinch.py`` (``towelsim.known_cases``).
+cases are those of ``tests/test_pinch.py`` (``towelsim.sim.known_cases``).
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from towelsim.grasp import PickConfig, Picker
-from towelsim.known_cases import ACROSS, DOWN, crease_edge, lay_flat, lay_folded
-from towelsim.scene import SceneConfig, TowelScene
-from towelsim.video import SideCamera
+from towelsim.robot.grasp import PickConfig, Picker
+from towelsim.sensing.video import SideCamera
+from towelsim.sim.known_cases import ACROSS, DOWN, crease_edge, lay_flat, lay_folded
+from towelsim.sim.scene import SceneConfig, TowelScene
 
 
 def record(case: str, out: Path) -> str:

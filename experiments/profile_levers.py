@@ -27,9 +27,9 @@ STAGES = ("POSITION", "POS_COLLISION", "POS_MAKE", "CONSTRAINT")
 
 
 def _levers():
-    from towelsim.grasp import PickConfig
-    from towelsim.presets import REFERENCE
-    from towelsim.scene import PhysicsConfig
+    from towelsim.robot.grasp import PickConfig
+    from towelsim.sim.presets import REFERENCE
+    from towelsim.sim.scene import PhysicsConfig
 
     r = REFERENCE
     return {
@@ -76,8 +76,8 @@ def profile_steps(scene, steps: int) -> dict:
 
 
 def steps_command(args) -> None:
-    from towelsim.presets import REFERENCE
-    from towelsim.scene import PhysicsConfig, TowelScene
+    from towelsim.sim.presets import REFERENCE
+    from towelsim.sim.scene import PhysicsConfig, TowelScene
 
     scene = TowelScene(
         REFERENCE.scene_config(
@@ -117,8 +117,8 @@ def steps_command(args) -> None:
 def tries_command(args) -> None:
     from towelsim.experiments.bench_agreement import paired_try
 
-    from towelsim.presets import REFERENCE
-    from towelsim.scene import make_pile
+    from towelsim.sim.presets import REFERENCE
+    from towelsim.sim.scene import make_pile
 
     levers = _levers()
     names = args.levers or list(levers)

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from towelsim.experiments.bench_physics import pin_one_core
     from towelsim.experiments.bench_pick import _pile
 
-    from towelsim import presets
+    from towelsim.sim import presets
 
     pin_one_core()
     fast = presets.FAST

@@ -3,7 +3,7 @@
 Every policy runs the same episodes (episode ``e`` is ``env.reset(seed=seed + e)``, so the
 same piles for everyone; with ``--pile-cache`` each pile is dropped and settled once) with
 one loop, :func:`run_episodes`, and the same table: tries, success rate (GN = 1) and the
-GN = 0 / 1 / >= 2 shares with Wilson 95 % intervals (``towelsim.stats.wilson``), failure
+GN = 0 / 1 / >= 2 shares with Wilson 95 % intervals (``towelsim.reporting.stats.wilson``), failure
 classes, mean return per episode.
 
 With ``--train-steps N`` and the optional ``[rl]`` extra (``pip install towelsim[rl]``:
@@ -32,8 +32,8 @@ import gymnasium as gym
 import numpy as np
 
 import towelsim
-from towelsim.stats import wilson
-from towelsim.tally import failure_counts, gn_counts
+from towelsim.reporting.stats import wilson
+from towelsim.reporting.tally import failure_counts, gn_counts
 
 DEFAULT_POLICIES = ("random", "highest_point", "convex_wrinkle")
 #: training piles are drawn from seeds this far from the evaluation seeds

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from towelsim import checkpoint
+from towelsim.runs import checkpoint
 
 
 def _line(key: str, index: int) -> str:

@@ -45,7 +45,7 @@ def _compare(out, *extra):
 
 
 def test_compare_runs_pile_by_pile_and_reports_the_finished_pairs(tmp_path):
-    from towelsim.experiments.protocols import CompareConfig, compare_specs
+    from towelsim.paper.protocols import CompareConfig, compare_specs
 
     specs = compare_specs(CompareConfig(tries=2, tries_per_pile=1, towels=1))
     assert [(s.experiment, s.planner) for s in specs] == [

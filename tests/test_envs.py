@@ -30,7 +30,7 @@ from towelsim.planners.base import CameraPose
 import towelsim
 from towelsim import planners
 from towelsim.errors import ConfigError
-from towelsim.layouts import Box
+from towelsim.sim.layouts import Box
 
 CHEAP = {"towel": "square_towel", "num_towels": 1, "decimation": 4, "info_timings": False}
 #: the image corner: outside the ROI of both scenes, a try that is scored without physics
@@ -291,8 +291,8 @@ class _FixedPlanner:
 def test_the_environment_and_the_benchmark_runner_make_the_same_record():
     """Same pile, same grasp, same camera noise: the step's info["record"] is the record
     the benchmark's runner (``towelsim reproduce``) writes."""
-    from towelsim.stack import build
-    from towelsim.trial import TrialRunner
+    from towelsim.runs.stack import build
+    from towelsim.runs.trial import TrialRunner
 
     env = make("towelsim/TowelPickTable-v0")
     _, info = env.reset(seed=5, options={"pile_seed": 11})
@@ -323,8 +323,8 @@ class _Unreachable:
     cfg = None
 
     def pick(self, position, approach, closing, width):
-        from towelsim.grasp import PickResult
-        from towelsim.outcome import Failure
+        from towelsim.robot.grasp import PickResult
+        from towelsim.robot.outcome import Failure
 
         return PickResult(0, [], Failure.UNREACHABLE, detail="out of reach (test)")
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import importlib.util
 
 import pytest
-from towelsim.experiments.protocols import ReproduceConfig, table_specs
 
 from towelsim.errors import ConfigError
-from towelsim.executors import run_all
+from towelsim.paper.protocols import ReproduceConfig, table_specs
+from towelsim.runs.executors import run_all
 
 
 def _specs():

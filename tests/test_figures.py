@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from towelsim import figures
+from towelsim.reporting import figures
 
 
 class _Axes:

@@ -13,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from towelsim.grasp import PickConfig, Picker
-from towelsim.known_cases import ACROSS, DOWN, crease_apex, crease_edge, lay_flat, lay_folded
-from towelsim.outcome import Failure
-from towelsim.robot import grasp_pose
-from towelsim.scene import SceneConfig, TowelScene
+from towelsim.robot.arm import grasp_pose
+from towelsim.robot.grasp import PickConfig, Picker
+from towelsim.robot.outcome import Failure
+from towelsim.sim.known_cases import ACROSS, DOWN, crease_apex, crease_edge, lay_flat, lay_folded
+from towelsim.sim.scene import SceneConfig, TowelScene
 
 TABLE = 0.75
 #: the grasp model these tests are about

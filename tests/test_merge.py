@@ -11,8 +11,8 @@ import shutil
 
 import pytest
 
-from towelsim import checkpoint
 from towelsim.cli import main
+from towelsim.runs import checkpoint
 
 SMALL = ["--towels", "1", "--experiments", "1", "--tries", "1", "--seed", "5", "--quiet"]
 
@@ -67,7 +67,7 @@ def test_two_runs_merge_into_one_report(parts, tmp_path, capsys):
 def test_an_unfinished_experiment_is_merged_and_resumed(tmp_path, monkeypatch):
     import itertools
 
-    from towelsim import experiment
+    from towelsim.runs import experiment
 
     whole, source, out = tmp_path / "whole", tmp_path / "source", tmp_path / "out"
     assert _reproduce("5", whole, "--tries", "2") == 0

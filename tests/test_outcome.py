@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from towelsim.outcome import Failure, carried_towels, footprint, gn_column, lifted_towels
+from towelsim.robot.outcome import Failure, carried_towels, footprint, gn_column, lifted_towels
 
 SUPPORT = 0.75
 

@@ -23,7 +23,7 @@ def _python(code: str, cwd: Path, env: dict | None = None) -> subprocess.Complet
 def test_import_has_no_side_effects(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
     code = (
-        "import os, sys, towelsim, towelsim.scene, towelsim.sensor, towelsim.planners\n"
+        "import os, sys, towelsim, towelsim.sim.scene, towelsim.sensing.sensor, towelsim.planners\n"
         "assert 'MUJOCO_GL' not in os.environ, os.environ.get('MUJOCO_GL')\n"
     )
     result = _python(code, tmp_path, env)
@@ -102,7 +102,7 @@ def test_assets_are_found_from_an_installed_wheel(wheel, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(target))
     code = (
         "import towelsim, mujoco\n"
-        "from towelsim.scene import asset_path\n"
+        "from towelsim.sim.scene import asset_path\n"
         f"assert towelsim.__file__.startswith({str(target)!r}), towelsim.__file__\n"
         "xml = asset_path('basket', 'scene.xml')\n"
         "assert xml.is_file(), xml\n"

@@ -6,10 +6,10 @@ import dataclasses
 
 import pytest
 from towelsim.experiments import protocols
-from towelsim.experiments.paper import overall, paper_tables
 
 from towelsim.errors import ConfigError
-from towelsim.study import FIXED_TRIES, UNTIL_EMPTY, experiment_seeds
+from towelsim.paper.tables import overall, paper_tables
+from towelsim.runs.study import FIXED_TRIES, UNTIL_EMPTY, experiment_seeds
 
 
 def test_paper_totals_are_the_published_ones():

@@ -67,8 +67,8 @@ def test_pick_writes_one_json_line_per_try(tmp_path):
 
 
 def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):
-    from towelsim.scene import SceneConfig, TowelScene
-    from towelsim.video import SideCamera
+    from towelsim.sensing.video import SideCamera
+    from towelsim.sim.scene import SceneConfig, TowelScene
 
     scene = TowelScene(SceneConfig(scene="table", num_towels=0))
     camera = SideCamera(scene.model, scene.data, [0.0, 0.0, 0.8], fps=20.0, size=(64, 48))
@@ -83,7 +83,7 @@ def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):
 
 
 def test_scene_command_uses_the_chosen_physics_preset(tmp_path):
-    from towelsim.presets import get_preset
+    from towelsim.sim.presets import get_preset
 
     for preset in ("reference", "fast"):
         out = tmp_path / preset

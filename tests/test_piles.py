@@ -8,9 +8,9 @@ import json
 import mujoco
 import numpy as np
 
-from towelsim import piles
-from towelsim.presets import get_preset
-from towelsim.study import FIXED_TRIES, ExperimentSpec
+from towelsim.runs import piles
+from towelsim.runs.study import FIXED_TRIES, ExperimentSpec
+from towelsim.sim.presets import get_preset
 
 SPEC = ExperimentSpec(
     arm="highest_point",
@@ -86,10 +86,9 @@ def test_a_comparison_builds_each_pile_once_and_leaves_none_behind(tmp_path):
 def test_every_experiment_of_a_shared_pile_takes_the_same_first_picture(tmp_path, monkeypatch):
     import hashlib
 
-    from towelsim.experiments.protocols import CompareConfig, compare_specs
-
-    from towelsim import sensor
-    from towelsim.experiment import run_experiment
+    from towelsim.paper.protocols import CompareConfig, compare_specs
+    from towelsim.runs.experiment import run_experiment
+    from towelsim.sensing import sensor
 
     pictures = []
     capture = sensor.D435.capture
@@ -110,9 +109,8 @@ def test_every_experiment_of_a_shared_pile_takes_the_same_first_picture(tmp_path
 def test_killed_in_its_first_try_an_experiment_resumes_with_the_same_result(tmp_path):
     """The checkpoint before the first try is a saved pile too: resumed from it, the first
     try must be the one an uninterrupted experiment makes."""
-    from towelsim.experiments.protocols import CompareConfig, compare_specs
-
-    from towelsim.experiment import _Job, experiment_dir, run_experiment
+    from towelsim.paper.protocols import CompareConfig, compare_specs
+    from towelsim.runs.experiment import _Job, experiment_dir, run_experiment
 
     # a convex-wrinkle grasp on this pile moves by centimetres for a 5 ms older picture
     cfg = CompareConfig(tries=1, tries_per_pile=1, towels=2, physics="coarse")

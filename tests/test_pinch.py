@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from towelsim.experiments.bench_pinch import TOLERANCE, hanging_towel_scene, pullout
 
-from towelsim.capture import PinchBox, capture, stack_friction, triangles_cross_box
-from towelsim.grasp import PickConfig, Picker
-from towelsim.known_cases import ACROSS, DOWN, case_scene, run_case
-from towelsim.outcome import Failure
-from towelsim.pinch import PinchConfig
+from towelsim.robot.capture import PinchBox, capture, stack_friction, triangles_cross_box
+from towelsim.robot.grasp import PickConfig, Picker
+from towelsim.robot.outcome import Failure
+from towelsim.robot.pinch import PinchConfig
+from towelsim.sim.known_cases import ACROSS, DOWN, case_scene, run_case
 
 BOX = PinchBox(x_lo=-0.001, x_hi=0.001, half_width=0.01, length=0.04)
 
@@ -54,7 +54,7 @@ def test_the_capture_geometry_runs_without_mujoco():
     import subprocess
     import sys
 
-    code = "import sys, towelsim.capture; assert 'mujoco' not in sys.modules"
+    code = "import sys, towelsim.robot.capture; assert 'mujoco' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

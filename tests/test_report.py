@@ -7,12 +7,12 @@ import io
 import types
 
 import pytest
-from towelsim.experiments.paper import paper_tables
-from towelsim.experiments.protocols import ReproduceConfig, table_specs
 
-from towelsim import report
-from towelsim.experiment import ExperimentResult
-from towelsim.summary import summary_data, summary_markdown
+from towelsim.paper.protocols import ReproduceConfig, table_specs
+from towelsim.paper.tables import paper_tables
+from towelsim.reporting import report
+from towelsim.reporting.summary import summary_data, summary_markdown
+from towelsim.runs.experiment import ExperimentResult
 
 CFG = ReproduceConfig(tables=(2, 5, 6), experiments=2, towels=3, tries=4)
 

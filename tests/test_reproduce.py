@@ -17,8 +17,8 @@ import time
 
 import pytest
 
-from towelsim import presets
 from towelsim.cli import main
+from towelsim.sim import presets
 
 ARGS = ["reproduce", "--table", "6", "--towels", "1", "--seed", "3", "--quiet"]
 OUTCOME = ("try_index", "gn", "lifted", "failure", "grasp", "towels_before", "no_grasp_reason")
@@ -141,10 +141,9 @@ def test_a_run_refuses_to_resume_under_a_changed_preset(tmp_path, monkeypatch):
     """The run's identity holds the presets by value: same name, other settings → refused."""
     import dataclasses as dc
 
-    from towelsim.experiments.protocols import ReproduceConfig, table_specs
-
-    from towelsim import campaign
     from towelsim.errors import ConfigError
+    from towelsim.paper.protocols import ReproduceConfig, table_specs
+    from towelsim.runs import campaign
 
     specs = table_specs(ReproduceConfig(tables=(6,), experiments=1, towels=2, tries=1))
     campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
@@ -161,10 +160,9 @@ def test_a_run_resumes_whatever_order_its_experiments_were_listed_in(tmp_path):
     experiment is still refused."""
     import dataclasses as dc
 
-    from towelsim.experiments.protocols import ReproduceConfig, table_specs
-
-    from towelsim import campaign
     from towelsim.errors import ConfigError
+    from towelsim.paper.protocols import ReproduceConfig, table_specs
+    from towelsim.runs import campaign
 
     specs = table_specs(ReproduceConfig(tables=(5, 6), experiments=2, towels=2, tries=1))
     assert [(s.experiment, s.arm) for s in specs] == [
@@ -220,7 +218,7 @@ def test_a_run_stopped_by_its_time_limit_resumes_with_the_same_results(
 ):
     import itertools
 
-    from towelsim import experiment
+    from towelsim.runs import experiment
 
     # A clock that passes the deadline after the first try of the first experiment: checked
     # once before its pile is built and once before each try.
@@ -251,7 +249,7 @@ def test_a_duration_is_read_in_seconds_minutes_or_hours():
 
 
 def test_a_failed_experiment_is_named_at_once_and_the_run_goes_on(tmp_path, monkeypatch, capsys):
-    from towelsim import experiment
+    from towelsim.runs import experiment
 
     def broken(spec, run_dir, report=None, deadline=None):
         if spec.experiment == 1:
@@ -259,7 +257,7 @@ def test_a_failed_experiment_is_named_at_once_and_the_run_goes_on(tmp_path, monk
         return real(spec, run_dir, report, deadline)
 
     real = experiment.run_experiment
-    monkeypatch.setattr("towelsim.executors.run_experiment", broken)
+    monkeypatch.setattr("towelsim.runs.executors.run_experiment", broken)
     assert _reproduce(tmp_path, "--experiments", "2", "--tries", "1", "--workers", "1") == 1
     err = capsys.readouterr().err
     assert "experiment table_6_e01 failed: RuntimeError: a MuJoCo fatal error, say" in err

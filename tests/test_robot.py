@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from towelsim.planners import CameraPose, Grasp, Intrinsics
 
-from towelsim import robot as R
-from towelsim import robot_names as rn
 from towelsim.errors import ConfigError
-from towelsim.layouts import LAYOUTS, get_layout
-from towelsim.scene import SceneConfig, build_spec
+from towelsim.robot import arm as R
+from towelsim.robot import names as rn
+from towelsim.sim.layouts import LAYOUTS, get_layout
+from towelsim.sim.scene import SceneConfig, build_spec
 
 POS_TOL, ROT_TOL_DEG = 0.002, 2.0  # the tracker: "IK reaches a pose within 2 mm and 2°"
 
@@ -321,8 +321,8 @@ def test_config_validation():
 def test_finger_forces_ignore_cloth_contacts_away_from_the_fingers():
     """A flex side of a contact has geom -1; it must not be read as the last geom's body
     (a towel resting on the table once showed up as 8 N on the right finger)."""
-    from towelsim.known_cases import lay_flat
-    from towelsim.scene import TowelScene
+    from towelsim.sim.known_cases import lay_flat
+    from towelsim.sim.scene import TowelScene
 
     scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
     lay_flat(scene)

@@ -1,4 +1,4 @@
-"""Packed runs (``towelsim.runfiles``): gzip logs and results read, resume, merge and pack.
+"""Packed runs (``towelsim.runs.runfiles``): gzip logs and results read, resume, merge and pack.
 
 Synthetic run directories only (a few JSON lines, tiny PNGs): no pile is built and no try
 is simulated; the campaign's executor is replaced by one that appends to the log as an
@@ -13,11 +13,12 @@ import json
 import numpy as np
 import pytest
 
-from towelsim import campaign, checkpoint, figures, merge, runfiles
 from towelsim.cli import main
 from towelsim.errors import ConfigError
-from towelsim.experiment import LOG, ExperimentResult, experiment_dir
-from towelsim.study import ExperimentSpec
+from towelsim.reporting import figures
+from towelsim.runs import campaign, checkpoint, merge, runfiles
+from towelsim.runs.experiment import LOG, ExperimentResult, experiment_dir
+from towelsim.runs.study import ExperimentSpec
 
 
 def _spec(experiment: int, tries: int = 2) -> ExperimentSpec:
@@ -141,7 +142,7 @@ def test_a_run_resumed_with_only_packed_files_loses_nothing(tmp_path, monkeypatc
             _finish_result(run_dir, spec)
             yield spec, ExperimentResult.from_dict(checkpoint.read_result(exp))
 
-    monkeypatch.setattr("towelsim.campaign.run_all", resume)
+    monkeypatch.setattr("towelsim.runs.campaign.run_all", resume)
     outcome = campaign.run_campaign("reproduce", [first, second], run_dir, {}, progress=False)
     assert sorted(outcome.results) == [first.key, second.key] and not outcome.errors
     assert outcome.dropped_log_lines == 0 and outcome.resumed_tries == 3

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from towelsim.errors import ConfigError, SimulationUnstableError
-from towelsim.layouts import LAYOUTS
-from towelsim.scene import SceneConfig, SettleConfig, TowelScene, asset_path, make_pile
-from towelsim.stability import FATAL_WARNINGS
-from towelsim.towels import TOWEL_KINDS
+from towelsim.sim.layouts import LAYOUTS
+from towelsim.sim.scene import SceneConfig, SettleConfig, TowelScene, asset_path, make_pile
+from towelsim.sim.stability import FATAL_WARNINGS
+from towelsim.sim.towels import TOWEL_KINDS
 
 QUICK = SettleConfig(max_time=1.0, drop_max_time=0.6)
 

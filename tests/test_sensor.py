@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 
 from towelsim.errors import SensorError
-from towelsim.scene import SceneConfig, TowelScene
-from towelsim.sensor import D435, D435Config, NoiseConfig, add_noise, deproject, stereo_shadow
+from towelsim.sensing.sensor import (
+    D435,
+    D435Config,
+    NoiseConfig,
+    add_noise,
+    deproject,
+    stereo_shadow,
+)
+from towelsim.sim.scene import SceneConfig, TowelScene
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +42,7 @@ def test_d435_intrinsics_match_the_datasheet_fov():
 def test_the_env_config_lists_the_sensor_modes():
     from towelsim.envs.config import SENSOR_RESOLUTIONS
 
-    from towelsim.sensor import RESOLUTIONS
+    from towelsim.sensing.sensor import RESOLUTIONS
 
     assert set(SENSOR_RESOLUTIONS) == set(RESOLUTIONS)
 

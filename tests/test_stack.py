@@ -1,4 +1,4 @@
-"""One spec and one builder (``towelsim.stack``), and the run identity that holds it."""
+"""One spec and one builder (``towelsim.runs.stack``), and the run identity that holds it."""
 
 from __future__ import annotations
 
@@ -7,11 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from towelsim import campaign, planners, presets
+from towelsim import planners
 from towelsim.errors import ConfigError
-from towelsim.sensor import D435Config
-from towelsim.stack import StackSpec, differences
-from towelsim.trial import ReplanConfig, TrialRunner, drive
+from towelsim.runs import campaign
+from towelsim.runs.stack import StackSpec, differences
+from towelsim.runs.trial import ReplanConfig, TrialRunner, drive
+from towelsim.sensing.sensor import D435Config
+from towelsim.sim import presets
 
 PILE = {"scene": "table", "towel": "square_towel", "num_towels": 2, "seed": 3}
 
@@ -52,7 +54,7 @@ def test_the_tree_resolves_what_the_names_stand_for():
 def test_a_resumed_run_refuses_a_setting_resolved_otherwise(tmp_path, monkeypatch):
     """Not only the presets: any default of the resolved stack (here a planner's) that
     changed between sessions is refused on resume, and named."""
-    from towelsim.experiments.protocols import ReproduceConfig, table_specs
+    from towelsim.paper.protocols import ReproduceConfig, table_specs
 
     specs = table_specs(ReproduceConfig(tables=(6,), experiments=1, towels=2, tries=1))
     campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
@@ -65,9 +67,8 @@ def test_a_resumed_run_refuses_a_setting_resolved_otherwise(tmp_path, monkeypatc
 
 
 def test_a_run_from_before_the_whole_record_is_refused_with_its_revision(tmp_path):
-    from towelsim.experiments.protocols import ReproduceConfig, table_specs
-
-    from towelsim import checkpoint
+    from towelsim.paper.protocols import ReproduceConfig, table_specs
+    from towelsim.runs import checkpoint
 
     specs = table_specs(ReproduceConfig(tables=(6,), experiments=1, towels=2, tries=1))
     ident = campaign.identity("reproduce", specs)
@@ -97,7 +98,7 @@ def test_drive_makes_tries_until_told_to_stop_and_resumes_from_start():
 def test_the_runners_default_picker_is_the_default_presets(monkeypatch):
     """No second set of defaults: a runner built without a picker uses the default preset's
     pick settings (the builder's), not the reference ones."""
-    import towelsim.trial as trial
+    import towelsim.runs.trial as trial
 
     made = {}
 
@@ -138,9 +139,9 @@ def test_a_planner_registered_from_outside_is_taken_by_name_everywhere():
 def test_the_robot_is_a_setting_of_the_stack():
     """The mount and the gripper come from the spec (``arm``), down to the compiled model
     and the IK, and into the resolved tree."""
-    from towelsim.robot import RobotConfig, robot_config
-    from towelsim.robot_names import GRIPPER_ACTUATOR, scoped
-    from towelsim.stack import build
+    from towelsim.robot.arm import RobotConfig, robot_config
+    from towelsim.robot.names import GRIPPER_ACTUATOR, scoped
+    from towelsim.runs.stack import build
 
     default = robot_config("table")
     arm = dataclasses.replace(default, base_pos=(0.05, -0.5, 0.9), grip_force=12.0)
@@ -158,6 +159,6 @@ def test_the_robot_is_a_setting_of_the_stack():
 
 def _unsettled(spec):
     """The spec's scene without dropping the pile (enough to look at the model)."""
-    from towelsim.scene import TowelScene
+    from towelsim.sim.scene import TowelScene
 
     return TowelScene(spec.scene)

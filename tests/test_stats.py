@@ -9,7 +9,7 @@ import pytest
 from scipy import stats as scipy_stats
 
 from towelsim.errors import ConfigError
-from towelsim.stats import paired_difference, unpaired_difference, wilson
+from towelsim.reporting.stats import paired_difference, unpaired_difference, wilson
 
 
 @pytest.mark.parametrize(

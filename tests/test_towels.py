@@ -17,7 +17,7 @@ import math
 import pytest
 
 from towelsim.errors import ConfigError
-from towelsim.material_tests import (
+from towelsim.sim.material_tests import (
     ASTM_D1388_ANGLE,
     CantileverConfig,
     cantilever_test,
@@ -25,7 +25,7 @@ from towelsim.material_tests import (
     elastica_tip_angle,
     peirce_bending_length,
 )
-from towelsim.towels import GRAVITY, SQUARE_TOWEL, TOWEL, TOWEL_KINDS, get_towel_kind
+from towelsim.sim.towels import GRAVITY, SQUARE_TOWEL, TOWEL, TOWEL_KINDS, get_towel_kind
 
 KINDS = [TOWEL, SQUARE_TOWEL]
 IDS = [k.name for k in KINDS]

@@ -7,11 +7,11 @@ import pytest
 from towelsim.planners.base import CameraPose, Grasp
 
 from towelsim.errors import ConfigError
-from towelsim.grasp import PickResult
-from towelsim.known_cases import lay_flat
-from towelsim.outcome import Failure
-from towelsim.scene import SceneConfig, TowelScene
-from towelsim.trial import ReplanConfig, TrialRunner, without_axis
+from towelsim.robot.grasp import PickResult
+from towelsim.robot.outcome import Failure
+from towelsim.runs.trial import ReplanConfig, TrialRunner, without_axis
+from towelsim.sim.known_cases import lay_flat
+from towelsim.sim.scene import SceneConfig, TowelScene
 
 
 def test_without_axis_removes_the_points_near_the_grasp_axis_only():
@@ -92,7 +92,7 @@ def test_without_replans_an_unreachable_grasp_ends_the_try_as_before(flat_towel)
 
 
 def test_replans_are_counted_in_the_reports_and_old_records_count_none():
-    from towelsim.tally import replan_counts, replans_text
+    from towelsim.reporting.tally import replan_counts, replans_text
 
     records = [{"replans": 2}, {"replans": 0}, {}, {"replans": 1}]  # {}: before the field
     counts = replan_counts(records)

@@ -14,3 +14,9 @@ __version__ = "0.1.0"
 from towelsim.envs.registration import register_envs as _register_envs  # noqa: E402
 
 _register_envs()
+
+# The core's modules moved into subpackages (towelsim.sim, .robot, .sensing, .runs,
+# .reporting, .paper); their old flat paths still import, as the same modules.
+from towelsim._moved import install as _install_moved  # noqa: E402
+
+_install_moved()

@@ -25,7 +25,7 @@ def add_stop_after(parser: argparse.ArgumentParser) -> None:
 
 
 def add_grasp_model(parser: argparse.ArgumentParser) -> None:
-    from towelsim.grasp import DEFAULT_GRASP_MODEL, GRASP_MODELS
+    from towelsim.robot.grasp import DEFAULT_GRASP_MODEL, GRASP_MODELS
 
     parser.add_argument(
         "--grasp-model",

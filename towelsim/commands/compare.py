@@ -19,11 +19,11 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
     from towelsim.commands import add_grasp_model, add_stop_after
-    from towelsim.executors import EXECUTORS, default_workers
-    from towelsim.layouts import LAYOUTS
-    from towelsim.towels import TOWEL_KINDS
+    from towelsim.runs.executors import EXECUTORS, default_workers
+    from towelsim.sim import presets
+    from towelsim.sim.layouts import LAYOUTS
+    from towelsim.sim.towels import TOWEL_KINDS
 
     parser.add_argument(
         "--planners",
@@ -51,10 +51,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.campaign import run_campaign
     from towelsim.commands import STOPPED, deadline, stop_text
-    from towelsim.experiments.protocols import compare_specs
-    from towelsim.run_info import run_metadata
+    from towelsim.paper.protocols import compare_specs
+    from towelsim.runs.campaign import run_campaign
+    from towelsim.runs.run_info import run_metadata
 
     cfg = config_from_args(args)
     specs = compare_specs(cfg)
@@ -87,7 +87,7 @@ def _print(data: dict) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from towelsim.experiments.protocols import CompareConfig
+    from towelsim.paper.protocols import CompareConfig
 
     return CompareConfig(
         planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
@@ -104,7 +104,7 @@ def config_from_args(args: argparse.Namespace):
 
 def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
     """``--report``: the comparison of the experiments finished so far; nothing runs."""
-    from towelsim.campaign import read_for_report
+    from towelsim.runs.campaign import read_for_report
 
     outcome, meta = read_for_report("compare", specs, out, stopped_by)
     _print(write_outputs(cfg, specs, outcome, out, meta))
@@ -115,9 +115,9 @@ def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
 def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
     """``compare.json``, ``compare.md``, ``compare.png`` and ``gallery.png``; returns the
     comparison as data."""
-    from towelsim import figures
-    from towelsim.report import write_text
-    from towelsim.run_info import now
+    from towelsim.reporting import figures
+    from towelsim.reporting.report import write_text
+    from towelsim.runs.run_info import now
 
     data = comparison(cfg, outcome.results)
     stamp = "report_utc" if meta.get("report_only") else "finished_utc"
@@ -141,9 +141,9 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
 
 def comparison(cfg, results) -> dict:
     """Each planner's rate and GN shares; every pairwise difference, paired by pile."""
-    from towelsim import report
-    from towelsim.stats import unpaired_difference, wilson
-    from towelsim.tally import failure_counts, gn_counts, replan_counts, timings, total
+    from towelsim.reporting import report
+    from towelsim.reporting.stats import unpaired_difference, wilson
+    from towelsim.reporting.tally import failure_counts, gn_counts, replan_counts, timings, total
 
     rows = []
     for planner in cfg.planners:
@@ -188,7 +188,7 @@ def comparison(cfg, results) -> dict:
 
 
 def markdown(data: dict) -> str:
-    from towelsim.tally import replans_text
+    from towelsim.reporting.tally import replans_text
 
     cfg, run = data["config"], data["run"]
     lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]

@@ -3,7 +3,7 @@
 Gzips the run's ``tries.jsonl`` and every ``experiments/KEY/result.json``, drops the
 per-grasp pictures of ``gallery/`` once ``gallery.png`` is drawn from them (unless
 ``--keep-gallery``), and re-encodes ``gallery.png`` with a palette where that is faithful
-(``towelsim.runfiles``). A packed run still reports (``--report``), merges and resumes.
+(``towelsim.runs.runfiles``). A packed run still reports (``--report``), merges and resumes.
 Refused (exit status 2) for a run in use by a running process, and for a run not finished
 unless ``--unfinished``: then the log and the finished results are gzipped and the
 checkpoints and pictures stay, to commit a long run's progress.
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.runfiles import pack_run
+    from towelsim.runs.runfiles import pack_run
 
     for run_dir in args.run_dirs:
         report = pack_run(run_dir, keep_gallery=args.keep_gallery, unfinished=args.unfinished)

@@ -14,11 +14,11 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
     from towelsim.commands import add_grasp_model
-    from towelsim.layouts import LAYOUTS
     from towelsim.planners import registry
-    from towelsim.towels import TOWEL_KINDS
+    from towelsim.sim import presets
+    from towelsim.sim.layouts import LAYOUTS
+    from towelsim.sim.towels import TOWEL_KINDS
 
     parser.add_argument("--scene", choices=sorted(LAYOUTS), default="table")
     parser.add_argument("--towel", choices=sorted(TOWEL_KINDS), default="square_towel")
@@ -39,8 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.stack import StackSpec, build
-    from towelsim.trial import run_tries
+    from towelsim.runs.stack import StackSpec, build
+    from towelsim.runs.trial import run_tries
 
     spec = StackSpec.from_preset(
         args.physics,
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     scene, runner = stack.scene, stack.runner
     camera = None
     if args.video:
-        from towelsim.video import SideCamera
+        from towelsim.sensing.video import SideCamera
 
         lookat = [0.0, 0.0, scene.layout.support_height + 0.1]
         camera = SideCamera(scene.model, scene.data, lookat)

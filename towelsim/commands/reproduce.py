@@ -1,6 +1,6 @@
 """``towelsim reproduce``: the paper's Tables 1–6 from one command, resumable.
 
-Runs the protocols of ``towelsim.experiments.protocols`` (defaults: the paper's; ``--quick``:
+Runs the protocols of ``towelsim.paper.protocols`` (defaults: the paper's; ``--quick``:
 small piles and few tries, the CI smoke run) and writes into ``--out``: ``tries.jsonl``
 (one line per try as it happens), ``table_N.md`` / ``table_N.csv`` beside the paper's
 numbers, ``summary.md`` / ``summary.json``, and the figures ``gn_distribution.png``,
@@ -21,9 +21,9 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
     from towelsim.commands import add_grasp_model, add_stop_after
-    from towelsim.executors import EXECUTORS, default_workers
+    from towelsim.runs.executors import EXECUTORS, default_workers
+    from towelsim.sim import presets
 
     parser.add_argument("--table", default="all", help="1..6, a comma list, or all (default)")
     parser.add_argument("--experiments", type=int, default=None, help="per table (paper: 10/5)")
@@ -77,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def parse_tables(text: str) -> tuple[int, ...]:
     from towelsim.errors import ConfigError
-    from towelsim.experiments.protocols import TABLES
+    from towelsim.paper.protocols import TABLES
 
     if text == "all":
         return TABLES
@@ -88,7 +88,7 @@ def parse_tables(text: str) -> tuple[int, ...]:
 
 
 def config_from_args(args: argparse.Namespace):
-    from towelsim.experiments.protocols import QUICK, ReproduceConfig
+    from towelsim.paper.protocols import QUICK, ReproduceConfig
 
     values = dict(QUICK) if args.quick else {}
     for name in ("experiments", "towels", "tries", "max_tries"):
@@ -104,11 +104,11 @@ def config_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.campaign import run_campaign
     from towelsim.commands import STOPPED, deadline, stop_text
-    from towelsim.experiments.protocols import table_specs
-    from towelsim.merge import merged_from
-    from towelsim.run_info import run_metadata
+    from towelsim.paper.protocols import table_specs
+    from towelsim.runs.campaign import run_campaign
+    from towelsim.runs.merge import merged_from
+    from towelsim.runs.run_info import run_metadata
 
     cfg = config_from_args(args)
     specs = table_specs(cfg)
@@ -141,8 +141,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _merge(specs, out: Path, meta: dict, sources: list[Path]) -> None:
-    from towelsim.campaign import identity
-    from towelsim.merge import merge_runs, merged_from
+    from towelsim.runs.campaign import identity
+    from towelsim.runs.merge import merge_runs, merged_from
 
     report = merge_runs(out, identity("reproduce", specs), meta, sources)
     print(f"merged into {out}: {report.text()}")
@@ -151,7 +151,7 @@ def _merge(specs, out: Path, meta: dict, sources: list[Path]) -> None:
 
 def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
     """``--report``: the outputs of the experiments finished so far; nothing runs."""
-    from towelsim.campaign import read_for_report
+    from towelsim.runs.campaign import read_for_report
 
     outcome, meta = read_for_report("reproduce", specs, out, stopped_by)
     summary = write_outputs(cfg, specs, outcome, out, meta)
@@ -162,8 +162,8 @@ def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
 
 def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
     """Tables, figures and the summary; returns the summary as data."""
-    from towelsim import report
-    from towelsim.experiments.paper import paper_tables
+    from towelsim.paper.tables import paper_tables
+    from towelsim.reporting import report
 
     papers = paper_tables()
     arms = {f"table_{n}": n for n in cfg.tables}
@@ -178,7 +178,7 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
         md = report.table_markdown(number, results, papers[number], notes)
         report.write_text(out / f"table_{number}.md", md)
     figures = report.write_figures(outcome.results, papers, arms, out)
-    from towelsim.summary import summary_data, summary_markdown
+    from towelsim.reporting.summary import summary_data, summary_markdown
 
     data = summary_data(cfg, outcome, arms, papers, meta, figures)
     report.write_text(out / "summary.json", json.dumps(data, indent=1) + "\n")
@@ -187,7 +187,7 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
 
 
 def _paired_note(results) -> str:
-    from towelsim import report
+    from towelsim.reporting import report
 
     diff = report.paired_comparison(
         report.arm_results(results, "table_5"), report.arm_results(results, "table_6")

@@ -16,10 +16,10 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim import presets
-    from towelsim.layouts import LAYOUTS
-    from towelsim.sensor import RESOLUTIONS
-    from towelsim.towels import TOWEL_KINDS
+    from towelsim.sensing.sensor import RESOLUTIONS
+    from towelsim.sim import presets
+    from towelsim.sim.layouts import LAYOUTS
+    from towelsim.sim.towels import TOWEL_KINDS
 
     parser.add_argument("--scene", choices=sorted(LAYOUTS), default="basket")
     parser.add_argument("--towel", choices=sorted(TOWEL_KINDS), default="towel")
@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from towelsim.presets import get_preset
+    from towelsim.sim.presets import get_preset
 
     preset = get_preset(args.physics)
     cfg = preset.scene_config(
@@ -60,9 +60,9 @@ def run(args: argparse.Namespace) -> int:
     import mujoco
     import numpy as np
 
-    from towelsim.outputs import write_frame, write_json
-    from towelsim.scene import make_pile
-    from towelsim.sensor import D435, D435Config
+    from towelsim.sensing.outputs import write_frame, write_json
+    from towelsim.sensing.sensor import D435, D435Config
+    from towelsim.sim.scene import make_pile
 
     cfg = config_from_args(args)
     width, height = (int(v) for v in args.resolution.split("x"))

@@ -1,0 +1,76 @@
+"""Counting tries: GN columns, failure classes, timings (from try-record dicts)."""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import statistics
+
+from towelsim.robot.outcome import gn_column
+
+
+@dataclasses.dataclass(frozen=True)
+class GNCounts:
+    """Tries of one experiment (or a total) by the paper's GN columns (2 = "2 or more")."""
+
+    gn0: int
+    gn1: int
+    gn2: int
+
+    @property
+    def tries(self) -> int:
+        return self.gn0 + self.gn1 + self.gn2
+
+    @property
+    def success_rate(self) -> float:
+        return self.gn1 / self.tries if self.tries else float("nan")
+
+    def as_tuple(self) -> tuple[int, int, int]:
+        return self.gn0, self.gn1, self.gn2
+
+    def __add__(self, other: GNCounts) -> GNCounts:
+        return GNCounts(self.gn0 + other.gn0, self.gn1 + other.gn1, self.gn2 + other.gn2)
+
+
+ZERO = GNCounts(0, 0, 0)
+
+
+def gn_counts(records: list[dict]) -> GNCounts:
+    """GN columns of some tries."""
+    columns = collections.Counter(gn_column(r["gn"]) for r in records)
+    return GNCounts(columns[0], columns[1], columns[2])
+
+
+def total(counts) -> GNCounts:
+    return sum(counts, ZERO)
+
+
+def failure_counts(records: list[dict]) -> dict[str, int]:
+    """How many tries ended in each failure class (``none`` = success)."""
+    return dict(collections.Counter(r["failure"] for r in records).most_common())
+
+
+def replan_counts(records: list[dict]) -> dict[str, int]:
+    """Tries that asked the planner again around an unreachable grasp, and the grasps
+    rejected in all (``TryRecord.replans``; absent in records older than it: 0)."""
+    replans = [r.get("replans", 0) for r in records]
+    return {"tries": sum(n > 0 for n in replans), "grasps": sum(replans)}
+
+
+def replans_text(counts: dict[str, int]) -> str:
+    return (
+        f"{counts['tries']} tries replanned around an unreachable grasp "
+        f"({counts['grasps']} grasps rejected before the one executed or scored)"
+    )
+
+
+def timings(records: list[dict]) -> dict[str, float]:
+    """Median wall seconds per try and median planner latency (ms)."""
+    if not records:
+        return {}
+    return {
+        "median_try_wall_s": round(statistics.median(r["wall_s"] for r in records), 2),
+        "mean_try_wall_s": round(statistics.fmean(r["wall_s"] for r in records), 2),
+        "median_plan_ms": round(statistics.median(r["plan_ms"] for r in records), 1),
+        "tries": len(records),
+    }

@@ -1,0 +1,2 @@
+"""Sensing: the simulated Intel RealSense D435 (``sensor``), writing its frames
+(``outputs``) and side-camera videos (``video``)."""

@@ -1,0 +1,98 @@
+"""Named simulation presets: the physics, mesh and pick settings used together.
+
+* ``reference`` — the accurate settings every other preset is measured against
+  (``BENCHMARKS.md``, physics throughput section): what the physics is, honestly.
+* ``fast`` skips work that cannot change the outcome or changed none in paired tests; it
+  is offered (and the default) because its GN agreement with ``reference`` on a fixed set
+  of seeded tries was measured and recorded (``towelsim bench agreement``).
+* ``coarse`` is ``fast`` on a 5 cm towel mesh instead of 3 cm: a *different cloth* (77
+  vertices per ``towel`` instead of 198, folds only every 5 cm), offered for runs the 3 cm
+  cloth makes too long (the paper's 20-towel protocol). Its tries cannot be paired with
+  the 3 cm ones (the piles differ); its GN shares beside theirs on the same seeds are in
+  ``BENCHMARKS.md``.
+
+A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
+and :meth:`Preset.pick_config`, so every command (``pick``, ``reproduce``, the Gymnasium
+environments) runs the same physics for the same name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from towelsim.errors import ConfigError
+from towelsim.robot.grasp import PickConfig
+from towelsim.sim.scene import PhysicsConfig, SceneConfig, SettleConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class Preset:
+    """Settings that change the cost of the simulation (and possibly its outcome)."""
+
+    name: str
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    settle: SettleConfig = dataclasses.field(default_factory=SettleConfig)
+    pick: PickConfig = dataclasses.field(default_factory=PickConfig)
+    mesh_spacing: float = 0.03
+    description: str = ""
+
+    def scene_config(self, **kwargs) -> SceneConfig:
+        """A :class:`SceneConfig` with this preset's physics; ``kwargs`` set the rest
+        (scene, towel, num_towels, seed, robot, ...)."""
+        kwargs.setdefault("mesh_spacing", self.mesh_spacing)
+        return SceneConfig(physics=self.physics, settle=self.settle, **kwargs)
+
+    def pick_config(self, grasp_model: str | None = None) -> PickConfig:
+        """The preset's pick settings, with ``grasp_model`` if given (``None``: the
+        preset's, i.e. the default ``pinch``)."""
+        if grasp_model is None:
+            return self.pick
+        cfg = dataclasses.replace(self.pick, grasp_model=grasp_model)
+        cfg.validate()
+        return cfg
+
+
+REFERENCE = Preset(
+    name="reference",
+    description="5 ms steps, CG 50 iterations, elliptic cones, 3 cm towel mesh",
+)
+
+FAST = Preset(
+    name="fast",
+    physics=PhysicsConfig(tolerance=1e-4, sleep_tolerance=0.1),
+    pick=PickConfig(approach_clearance=0.02, empty_lift_window=0.1, freeze_depth=0.08),
+    description=(
+        "reference mesh, timestep and cones; CG to 1e-4 instead of 1e-6; a settled pile "
+        "sleeps until touched; kinematic approach through free air; an empty lift ends "
+        "early; towels more than 8 cm below the grasp are frozen during the try"
+    ),
+)
+
+COARSE = dataclasses.replace(
+    FAST,
+    name="coarse",
+    mesh_spacing=0.05,
+    description="fast on a 5 cm towel mesh (a different, coarser cloth; not the default)",
+)
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE)}
+
+#: the preset commands use unless told otherwise: ``fast``, whose GN agreement with the
+#: reference was measured (BENCHMARKS.md, physics throughput)
+DEFAULT_PRESET = "fast"
+
+
+def get_preset(name: str | Preset | None = None) -> Preset:
+    """Look a preset up by name (``None``: the default)."""
+    if isinstance(name, Preset):
+        return name
+    name = DEFAULT_PRESET if name is None else name
+    try:
+        return PRESETS[name]
+    except KeyError:
+        known = sorted(PRESETS)
+        raise ConfigError(f"unknown physics preset {name!r}; choose from {known}") from None
+
+
+def names() -> list[str]:
+    return sorted(PRESETS)

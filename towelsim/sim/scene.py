@@ -1,0 +1,670 @@
+"""Building a towel scene with ``mujoco.MjSpec``, dropping the towels, settling the pile.
+
+A scene is a static environment (``assets/<scene>/scene.xml``), a D435 camera and
+``num_towels`` flex towels. Every towel is in the model from the start; towels not (yet) in
+the pile are *parked*: flat, at rest, far above the scene, with gravity compensated
+(``body_gravcomp = 1``), so they cost no contacts and no elastic forces. Dropping a towel
+moves its vertices to a crumpled pose above the pile and switches its gravity on; a lifted
+towel is parked again (``towelsim.robot.grasp``, carry). The model therefore never recompiles
+during an experiment.
+
+Randomness: one ``numpy.random.Generator`` seeded from ``SceneConfig.seed`` decides every
+drop (crumple, yaw, position), so the same seed gives the same pile, bit for bit on the
+same machine (MuJoCo itself is deterministic).
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import dataclasses
+import time
+from collections.abc import Callable
+from importlib import resources
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from towelsim.assets import asset_path
+from towelsim.errors import ConfigError
+from towelsim.sim.crumple import CrumpleConfig, crumple, yaw_rotation
+from towelsim.sim.layouts import Layout, get_layout
+from towelsim.sim.stability import StabilityMonitor
+from towelsim.sim.towels import TowelKind, get_towel_kind
+
+if TYPE_CHECKING:
+    from towelsim.robot.arm import RobotConfig
+
+#: Version of the files written by TowelScene.save (2: with the sleep flag; 3: a robot
+#: scene holds the pinch model's bindings, whose switches are part of the state).
+STATE_FORMAT = 3
+
+#: Collision bits while some towels are frozen: frozen towels touch active towels only.
+_ACTIVE_BITS, _FROZEN_BITS = (1, 3), (2, 0)
+
+#: Where parked towels wait: far from the scene, one above the other.
+PARK_ORIGIN = np.array([6.0, 0.0, 4.0])
+PARK_SPACING = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo solver settings; the defaults are the *reference* (``towelsim.sim.presets`` names
+    these and the faster ones).
+
+    Flex elasticity requires the ``discrete`` integrator; CG is the solver the issue
+    tracker measured and is cheaper than Newton for piles of cloth here. Elliptic friction
+    cones with ``impratio = 10`` (MuJoCo's recommendation for manipulation) keep a pinched
+    fold from creeping out of the pads; with pyramidal cones it slips out during the lift,
+    or, with ``impratio = 10``, the pads drag and lift a flat towel
+    (``experiments/grasp_lab.md``).
+    """
+
+    timestep: float = 0.005
+    solver: str = "CG"
+    iterations: int = 50
+    tolerance: float = 1e-6
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    #: if set, a pile that :meth:`TowelScene.settle` found at rest is allowed to *sleep*
+    #: (MuJoCo's sleeping islands) with this velocity tolerance (m/s) until it is touched;
+    #: settling itself always runs awake, so sleep never decides when a pile is at rest.
+    sleep_tolerance: float | None = None
+    #: drop the towels and let them come to rest under MuJoCo's intersection-free contact
+    #: (the ``ipc`` flag of the ``discrete`` integrator), then settle under the constraint
+    #: contact every try uses. Dropped under the constraint contact, whose stiffness scales
+    #: with the 0.2 g vertex mass, falling cloth passes into the cloth below and stays
+    #: there: in settled 5-towel piles ~15 % of the towel-towel contacts are deeper than
+    #: the cloth is thick and the towels press on each other with ~16x the pile's weight,
+    #: so friction ties the pile together and a towel lifted by one point brings it all
+    #: along (``experiments/grasp_lab.md``, "Clumps"). Built intersection-free, the same
+    #: piles press with ~1.7x their weight and a lifted towel comes up alone.
+    intersection_free_drop: bool = True
+    #: arena memory per flex vertex (bytes); flat-stacked cloth makes ~15 contacts/vertex.
+    memory_per_vertex: int = 200_000
+    memory_base: int = 64 << 20
+
+
+@dataclasses.dataclass(frozen=True)
+class SettleConfig:
+    """When is a towel (or the pile) at rest?
+
+    The pile is settled once no vertex has moved faster than ``speed`` on average over the
+    last ``duration`` seconds of simulated time (see :meth:`TowelScene.run_until_still`).
+    Between drops a looser test (``drop_*``) decides when to release the next towel.
+    """
+
+    speed: float = 0.01
+    duration: float = 0.25
+    max_time: float = 20.0
+    drop_speed: float = 0.1
+    drop_window: float = 0.1
+    drop_min_time: float = 0.2
+    drop_max_time: float = 2.0
+    drop_clearance: float = 0.03
+    check_every: int = 10
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneConfig:
+    """Everything that determines a pile.
+
+    Attributes:
+        scene: "basket" or "table".
+        towel: towel kind name ("towel" or "square_towel").
+        num_towels: number of towels in the pile (1..20 in the paper).
+        seed: seed of the pile.
+        mesh_spacing: target distance between towel vertices (m); sets the flex grid.
+        robot: add the UR5e with its gripper (``towelsim.robot.arm``), at its stand-by pose.
+        arm: where the robot stands and how its gripper is used (``RobotConfig``: mount,
+            opening, grip force, IK tolerances); ``None``: the scene's default
+            (``towelsim.robot.arm.robot_config``).
+    """
+
+    scene: str = "basket"
+    towel: str = "towel"
+    num_towels: int = 5
+    seed: int = 0
+    mesh_spacing: float = 0.03
+    robot: bool = False
+    crumple: CrumpleConfig = dataclasses.field(default_factory=CrumpleConfig)
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    settle: SettleConfig = dataclasses.field(default_factory=SettleConfig)
+    arm: RobotConfig | None = None
+
+    def validate(self) -> None:
+        if self.arm is not None:
+            self.arm.validate()
+        get_layout(self.scene)
+        get_towel_kind(self.towel)
+        if not 0 <= self.num_towels <= 50:
+            raise ConfigError(f"num_towels must be within 0..50, got {self.num_towels}")
+        if not 0.005 <= self.mesh_spacing <= 0.1:
+            raise ConfigError(f"mesh_spacing must be within 5..100 mm, got {self.mesh_spacing}")
+        if self.physics.timestep <= 0:
+            raise ConfigError(f"timestep must be positive, got {self.physics.timestep}")
+
+
+def towel_name(index: int) -> str:
+    return f"towel{index}"
+
+
+def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
+    """The scene as an ``MjSpec``: environment, physics options, parked towels."""
+    cfg.validate()
+    layout = get_layout(cfg.scene)
+    kind = get_towel_kind(cfg.towel)
+    with resources.as_file(asset_path(layout.asset, "scene.xml")) as xml:
+        spec = mujoco.MjSpec.from_file(str(xml))
+    _set_options(spec, cfg.physics)
+    nx, ny = kind.grid_count(cfg.mesh_spacing)
+    spec.memory = cfg.physics.memory_base + cfg.physics.memory_per_vertex * nx * ny * cfg.num_towels
+    for i in range(cfg.num_towels):
+        _add_towel(spec, kind, i, cfg.mesh_spacing)
+    return spec
+
+
+def _set_options(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
+    _write_options(spec.option, physics)
+
+
+def _write_options(opt, physics: PhysicsConfig) -> None:
+    """Write the solver settings into an ``mjOption`` (a spec's or a compiled model's)."""
+    opt.timestep = physics.timestep
+    opt.integrator = mujoco.mjtIntegrator.mjINT_DISCRETE
+    opt.solver = getattr(mujoco.mjtSolver, f"mjSOL_{physics.solver.upper()}")
+    opt.iterations = physics.iterations
+    opt.tolerance = physics.tolerance
+    opt.cone = getattr(mujoco.mjtCone, f"mjCONE_{physics.cone.upper()}")
+    opt.impratio = physics.impratio
+
+
+def _add_towel(spec: mujoco.MjSpec, kind: TowelKind, index: int, spacing: float) -> None:
+    nx, ny = kind.grid_count(spacing)
+    pos = PARK_ORIGIN + np.array([0.0, 0.0, PARK_SPACING * index])
+    flex = spec.worldbody.make_flex(
+        name=towel_name(index),
+        type="grid",
+        dim=2,
+        count=[nx, ny, 1],
+        spacing=[kind.size[0] / (nx - 1), kind.size[1] / (ny - 1), 0.01],
+        radius=kind.radius,
+        mass=kind.mass,
+        elastic2d=3,  # bending and stretching
+        pos=pos.tolist(),
+    )
+    flex.young = kind.young
+    flex.poisson = kind.poisson
+    flex.thickness = kind.shell_thickness
+    flex.damping = kind.damping
+    flex.stressyield = [0.0, kind.bending_yield_strain]
+    flex.friction = [kind.friction, 0.005, 0.0001]
+    flex.condim = 3
+    flex.selfcollide = mujoco.mjtFlexSelf.mjFLEXSELF_AUTO
+    flex.rgba = [0.9, 0.9, 0.88, 1.0]
+    for k in range(nx * ny):  # flexcomp names its vertex bodies <name>_<k>; start parked
+        spec.body(f"{towel_name(index)}_{k}").gravcomp = 1.0
+
+
+@dataclasses.dataclass
+class TowelIndex:
+    """Where one towel's vertices live in ``mjData``."""
+
+    flex_id: int
+    vert: slice  # rows of d.flexvert_xpos
+    dof: np.ndarray  # (nvert, 3) indices into qvel
+    qpos: np.ndarray  # (nvert, 3) indices into qpos
+    body: np.ndarray  # (nvert,) body ids
+    rest: np.ndarray  # (nvert, 3) parked (reference) world positions
+    flat: np.ndarray  # (nvert, 2) centred flat coordinates
+    edges: np.ndarray  # (nedge, 2) vertex pairs, local to this towel
+
+
+class TowelScene:
+    """A compiled scene with its towels, able to drop them and settle the pile.
+
+    Use :func:`make_pile` for the common case (build, drop all, settle).
+    """
+
+    def __init__(self, cfg: SceneConfig):
+        self.cfg = cfg
+        self.layout: Layout = get_layout(cfg.scene)
+        self.kind: TowelKind = get_towel_kind(cfg.towel)
+        self.spec = build_spec(cfg)
+        from towelsim.sensing.sensor import add_camera  # the camera belongs to the scene model
+
+        add_camera(self.spec, self.layout)
+        if cfg.robot:
+            from towelsim.robot.arm import attach_robot
+
+            attach_robot(self.spec, self.layout, cfg.arm)
+            _add_pinch_bindings(self.spec, cfg)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.robot = None
+        if cfg.robot:
+            from towelsim.robot.arm import RobotHandle
+
+            self.robot = RobotHandle(self.model, self.robot_config.prefix)
+            self.robot.reset_home(self.model, self.data)
+        self.rng = np.random.default_rng(cfg.seed)
+        mujoco.mj_forward(self.model, self.data)
+        self.towels = [self._index(i) for i in range(cfg.num_towels)]
+        self.in_pile: list[int] = []
+        self.monitor = StabilityMonitor(self.model, self.layout.bounds, seed=cfg.seed)
+        self.frozen: list[int] = []
+        self._unfrozen = (self.model.flex_contype.copy(), self.model.flex_conaffinity.copy())
+        self._pinned: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.settle_info: dict = {}
+
+    # -- bookkeeping -----------------------------------------------------------------
+    def _index(self, i: int) -> TowelIndex:
+        m = self.model
+        fid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_FLEX, towel_name(i))
+        adr, num = m.flex_vertadr[fid], m.flex_vertnum[fid]
+        bodies = m.flex_vertbodyid[adr : adr + num].copy()
+        jnt = m.body_jntadr[bodies][:, None] + np.arange(3)
+        if not np.all(m.body_jntnum[bodies] == 3):
+            raise RuntimeError("expected three slide joints per towel vertex")
+        rest = self.data.flexvert_xpos[adr : adr + num].copy()
+        flat = rest[:, :2] - rest[:, :2].mean(axis=0)
+        edges = m.flex_edge[m.flex_edgeadr[fid] : m.flex_edgeadr[fid] + m.flex_edgenum[fid]]
+        return TowelIndex(
+            flex_id=int(fid),
+            vert=slice(int(adr), int(adr + num)),
+            dof=m.jnt_dofadr[jnt],
+            qpos=m.jnt_qposadr[jnt],
+            body=bodies,
+            rest=rest,
+            flat=flat,
+            edges=edges.copy(),
+        )
+
+    def vertices(self, i: int) -> np.ndarray:
+        """World positions (nvert, 3) of towel ``i``'s vertices (a copy)."""
+        return self.data.flexvert_xpos[self.towels[i].vert].copy()
+
+    def vertex_speeds(self, towels: list[int] | None = None) -> np.ndarray:
+        """Speeds of the vertices of the given towels (default: those in the pile)."""
+        ids = self.in_pile if towels is None else towels
+        if not ids:
+            return np.zeros(0)
+        dof = np.concatenate([self.towels[i].dof for i in ids])
+        return np.linalg.norm(self.data.qvel[dof], axis=1)
+
+    def pile_top(self) -> float:
+        """Highest vertex of the pile, or the support height if the pile is empty."""
+        if not self.in_pile:
+            return self.layout.support_height
+        return max(float(self.vertices(i)[:, 2].max()) for i in self.in_pile)
+
+    # -- saving and restoring ------------------------------------------------------------
+    def snapshot(self) -> tuple:
+        """Everything that changes during a try: the full integration state (incl. plastic
+        and warm start), the parked towels and the pile membership."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        return state, self.model.body_gravcomp.copy(), list(self.in_pile), self.sleep_enabled
+
+    def restore(self, snapshot: tuple) -> None:
+        """Go back to a :meth:`snapshot` (e.g. after the simulation went unstable)."""
+        state, gravcomp, in_pile, sleep = snapshot
+        self.set_sleep(sleep)
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.model.body_gravcomp[:] = gravcomp
+        self.in_pile = list(in_pile)
+        mujoco.mj_forward(self.model, self.data)
+        self.monitor.sync(self.data)
+
+    def save(self, path) -> None:
+        """Write the pile's state (:meth:`snapshot`, ``settle_info`` and the drop generator's
+        state, so later drops continue the same random sequence) to an ``.npz`` file,
+        so a settled pile can be reused without dropping and settling it again."""
+        import json
+
+        state, gravcomp, in_pile, sleep = self.snapshot()
+        np.savez_compressed(
+            path,
+            state=state,
+            gravcomp=gravcomp,
+            in_pile=np.asarray(in_pile, dtype=int),
+            signature=np.asarray(self.signature()),
+            settle_info=json.dumps(self.settle_info),
+            rng=json.dumps(self.rng.bit_generator.state),
+            sleep=np.asarray(sleep),
+        )
+
+    def load(self, path) -> None:
+        """Restore a state written by :meth:`save` for a scene built from the same config."""
+        import json
+
+        with np.load(path) as f:
+            signature = str(f["signature"])
+            if signature != self.signature():
+                raise ConfigError(_signature_mismatch(path, signature, self.signature()))
+            # trees are saved awake (a pile is saved after settling, when none sleeps yet);
+            # whether the pile may fall asleep is part of the state
+            in_pile = [int(i) for i in f["in_pile"]]
+            self.restore((f["state"], f["gravcomp"], in_pile, bool(f["sleep"])))
+            self.settle_info = json.loads(str(f["settle_info"]))
+            self.rng.bit_generator.state = json.loads(str(f["rng"]))
+
+    def signature(self) -> str:
+        """What a saved state must match: the whole config, the model size, MuJoCo's version."""
+        m = self.model
+        size = f"nq={m.nq}|nv={m.nv}|nflexvert={m.nflexvert}|neq={m.neq}"
+        return f"{self.cfg!r}|{size}|mujoco={mujoco.__version__}|format={STATE_FORMAT}"
+
+    # -- moving towels ---------------------------------------------------------------
+    def place(self, i: int, positions: np.ndarray) -> None:
+        """Teleport towel ``i`` to ``positions`` (nvert, 3), at rest, gravity on."""
+        t = self.towels[i]
+        self.data.qpos[t.qpos] = positions - t.rest
+        self.data.qvel[t.dof] = 0.0
+        self.model.body_gravcomp[t.body] = 0.0
+        if i not in self.in_pile:
+            self.in_pile.append(i)
+        mujoco.mj_forward(self.model, self.data)
+
+    def park(self, i: int) -> None:
+        """Take towel ``i`` out of the scene: flat, at rest, gravity compensated."""
+        t = self.towels[i]
+        self.data.qpos[t.qpos] = 0.0
+        self.data.qvel[t.dof] = 0.0
+        self.model.body_gravcomp[t.body] = 1.0
+        if i in self.in_pile:
+            self.in_pile.remove(i)
+        mujoco.mj_forward(self.model, self.data)
+
+    def drop_pose(self, i: int) -> np.ndarray:
+        """A seeded crumpled pose for towel ``i`` just above the current pile."""
+        t = self.towels[i]
+        shape = crumple(t.flat, self.kind.thickness, self.rng, self.cfg.crumple, t.edges)
+        shape = self._fit_yaw(shape)
+        jitter = self.rng.uniform(-1.0, 1.0, size=2) * self.layout.drop_jitter
+        half = np.asarray(self.layout.drop_half_extent)
+        reach = np.maximum(half - np.abs(shape[:, :2]).max(axis=0), 0.0)
+        shape[:, :2] += np.clip(jitter, -reach, reach)
+        shape[:, 2] += self.pile_top() + self.cfg.settle.drop_clearance
+        return shape
+
+    def _fit_yaw(self, shape: np.ndarray, tries: int = 16) -> np.ndarray:
+        """Rotate by a random yaw whose footprint fits the drop region.
+
+        Random yaws are tried first; if none fits (a long towel in the basket), the yaw
+        closest to the region's long axis is used, and any vertex still outside the region
+        (a few millimetres at most) is pushed back inside it.
+        """
+        half = np.asarray(self.layout.drop_half_extent)
+        candidates = list(self.rng.uniform(0.0, 2.0 * np.pi, size=tries))
+        candidates += list(
+            self.rng.choice([0.0, 0.5 * np.pi, np.pi, 1.5 * np.pi], 4, replace=False)
+            + self.rng.uniform(-0.1, 0.1, size=4)
+        )
+        best, best_overflow = shape, np.inf
+        for yaw in candidates:
+            rotated = shape @ yaw_rotation(yaw).T
+            rotated[:, :2] -= 0.5 * (rotated[:, :2].max(axis=0) + rotated[:, :2].min(axis=0))
+            overflow = float(np.max(np.abs(rotated[:, :2]).max(axis=0) - half))
+            if overflow <= 0.0:
+                return rotated
+            if overflow < best_overflow:
+                best, best_overflow = rotated, overflow
+        best[:, :2] = np.clip(best[:, :2], -half, half)
+        return best
+
+    # -- time ------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps, checking stability every ``check_every`` steps."""
+        every = self.cfg.settle.check_every
+        for k in range(n):
+            mujoco.mj_step(self.model, self.data)
+            if self._pinned is not None:
+                qpos, pinned, dof = self._pinned
+                self.data.qpos[qpos] = pinned
+                self.data.qvel[dof] = 0.0
+            if (k + 1) % every == 0 or k == n - 1:
+                self.monitor.check(self.data, self._active_vertices())
+
+    def freeze(self, towels: list[int]) -> None:
+        """Make towels deep in the pile part of the support for a while.
+
+        A frozen towel keeps its shape and place: gravity compensated, its vertices are put
+        back where they were, at rest, after every step (:meth:`step`), and it collides only
+        with towels that are not frozen — not with other frozen towels, itself or the
+        container, whose contacts (most of a pile's) are skipped. Towels above still rest on
+        it and rub on it. :meth:`unfreeze` gives it back its dynamics, where it left off.
+        """
+        if self.frozen:
+            self.unfreeze()
+        m, d = self.model, self.data
+        contype, conaffinity = self._unfrozen
+        for i in range(len(self.towels)):  # parked towels too: one may be dropped next
+            f = self.towels[i].flex_id
+            bits = _FROZEN_BITS if i in towels else _ACTIVE_BITS
+            m.flex_contype[f] = contype[f] & ~3 | bits[0]
+            m.flex_conaffinity[f] = conaffinity[f] & ~3 | bits[1]
+        for i in towels:
+            t = self.towels[i]
+            m.body_gravcomp[t.body] = 1.0
+            d.qvel[t.dof] = 0.0
+        self.frozen = list(towels)
+        self._pinned = None
+        if towels:
+            qpos = np.concatenate([self.towels[i].qpos.ravel() for i in towels])
+            dof = np.concatenate([self.towels[i].dof.ravel() for i in towels])
+            self._pinned = (qpos, d.qpos[qpos].copy(), dof)
+        mujoco.mj_forward(m, d)
+
+    def unfreeze(self) -> None:
+        """Undo :meth:`freeze`."""
+        m = self.model
+        contype, conaffinity = self._unfrozen
+        m.flex_contype[:] = contype
+        m.flex_conaffinity[:] = conaffinity
+        for i in self.frozen:
+            m.body_gravcomp[self.towels[i].body] = 0.0
+        self.frozen = []
+        self._pinned = None
+        mujoco.mj_forward(m, self.data)
+
+    def set_physics(self, physics: PhysicsConfig) -> None:
+        """Switch the solver settings of the compiled model (same mesh, same state), e.g. to
+        run the same pile under the reference and a fast configuration."""
+        _write_options(self.model.opt, physics)
+        self.cfg = dataclasses.replace(self.cfg, physics=physics)
+        self.set_sleep(False)
+
+    def set_sleep(self, enabled: bool) -> None:
+        """Allow (or forbid) the pile to sleep, if the physics config has a sleep tolerance.
+
+        Forbidding sleep wakes every sleeping tree at the next step; an island woken this way
+        or by contact (the gripper, a falling towel) behaves as if it had been awake.
+        """
+        tol = self.cfg.physics.sleep_tolerance
+        bit = int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        if enabled and tol is not None:
+            self.model.opt.sleep_tolerance = tol
+            self.model.opt.enableflags |= bit
+        else:
+            self.model.opt.enableflags &= ~bit
+
+    @property
+    def robot_config(self):
+        """The robot's ``RobotConfig``: ``cfg.arm``, or the scene's default."""
+        from towelsim.robot.arm import robot_config
+
+        return self.cfg.arm if self.cfg.arm is not None else robot_config(self.layout)
+
+    @property
+    def sleep_enabled(self) -> bool:
+        return bool(self.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP))
+
+    def _active_vertices(self) -> np.ndarray:
+        if not self.in_pile:
+            return np.zeros((0, 3))
+        return np.concatenate([self.vertices(i) for i in self.in_pile])
+
+    def run_until_still(
+        self,
+        speed: float,
+        window: float,
+        min_time: float,
+        max_time: float,
+        towels: list[int] | None = None,
+        on_chunk: Callable[[float, float], None] | None = None,
+    ) -> tuple[bool, float]:
+        """Step until every vertex of the given towels moves slower than ``speed`` on average
+        over the last ``window`` seconds, i.e. ``|x(t) - x(t - window)| / window < speed``.
+
+        Averaging over a window (rather than the instantaneous speed) ignores the contact
+        chatter of a few vertices pinched between layers, which oscillate at a few cm/s
+        without going anywhere, while any real motion of the pile is still caught.
+
+        Returns (settled, simulated seconds spent).
+        """
+        ids = self.in_pile if towels is None else towels
+        chunk = self.cfg.settle.check_every
+        dt = self.model.opt.timestep
+        lag = max(1, round(window / (chunk * dt)))
+        history: collections.deque = collections.deque(maxlen=lag + 1)
+        t0 = self.data.time
+        while self.data.time - t0 < max_time - 0.5 * dt:
+            self.step(chunk)
+            history.append(self._positions(ids))
+            elapsed = self.data.time - t0
+            net = np.inf
+            if len(history) == lag + 1:
+                moved = np.linalg.norm(history[-1] - history[0], axis=1)
+                net = float(moved.max(initial=0.0)) / (lag * chunk * dt)
+            if on_chunk is not None:
+                on_chunk(elapsed, net)
+            if net < speed and elapsed >= min_time - 0.5 * dt:
+                return True, elapsed
+        return False, self.data.time - t0
+
+    def _positions(self, ids: list[int]) -> np.ndarray:
+        if not ids:
+            return np.zeros((0, 3))
+        return np.concatenate([self.vertices(i) for i in ids])
+
+    def drop_all(self, progress: bool = False) -> None:
+        """Drop every towel, one by one: each is released once the previous one is slow.
+
+        With ``PhysicsConfig.intersection_free_drop`` the drops, and a settle after them,
+        run under MuJoCo's intersection-free contact; :meth:`settle` then brings the pile to
+        rest under the constraint contact."""
+        s = self.cfg.settle
+        self.set_sleep(False)
+        bar = _progress(progress, total=len(self.towels), desc="dropping", unit="towel")
+        with self._contact_for_drops():
+            for i in range(len(self.towels)):
+                if i in self.in_pile:
+                    continue
+                self.place(i, self.drop_pose(i))
+                self.run_until_still(
+                    s.drop_speed, s.drop_window, s.drop_min_time, s.drop_max_time, towels=[i]
+                )
+                bar.update(1)
+            if self.cfg.physics.intersection_free_drop:
+                self.run_until_still(s.speed, s.duration, s.duration, s.max_time)
+        bar.close()
+
+    @contextlib.contextmanager
+    def _contact_for_drops(self):
+        """Intersection-free contact (``mjENBL_IPC``) while the towels drop, if configured."""
+        bit = int(mujoco.mjtEnableBit.mjENBL_IPC)
+        if not self.cfg.physics.intersection_free_drop:
+            yield
+            return
+        self.model.opt.enableflags |= bit
+        try:
+            yield
+        finally:
+            self.model.opt.enableflags &= ~bit
+            mujoco.mj_forward(self.model, self.data)
+
+    def settle(self, progress: bool = False) -> dict:
+        """Run until the pile is at rest; returns and stores the settle record."""
+        s = self.cfg.settle
+        bar = _progress(progress, total=round(s.max_time, 2), desc="settling", unit="sim s")
+        last = [0.0]
+
+        def report(elapsed: float, vmax: float) -> None:
+            bar.update(round(elapsed - last[0], 3))
+            last[0] = elapsed
+            bar.set_postfix(net_speed=f"{vmax:.3f} m/s")
+
+        wall = time.perf_counter()
+        self.set_sleep(False)
+        settled, sim_time = self.run_until_still(
+            s.speed, s.duration, s.duration, s.max_time, on_chunk=report
+        )
+        self.set_sleep(settled)
+        bar.close()
+        self.settle_info = {
+            "settled": settled,
+            "settle_sim_time": round(sim_time, 4),
+            "settle_wall_time": round(time.perf_counter() - wall, 3),
+            "max_vertex_speed": float(self.vertex_speeds().max(initial=0.0)),
+            "pile_height": round(self.pile_top() - self.layout.support_height, 4),
+        }
+        return self.settle_info
+
+
+def _add_pinch_bindings(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
+    """The pinch grasp model's bindings (inactive), made once with the model."""
+    from towelsim.robot import names as rn
+    from towelsim.robot.pinch import add_binding_pool
+
+    nx, ny = get_towel_kind(cfg.towel).grid_count(cfg.mesh_spacing)
+    bodies = [f"{towel_name(i)}_{k}" for i in range(cfg.num_towels) for k in range(nx * ny)]
+    prefix = cfg.arm.prefix if cfg.arm is not None else rn.PREFIX
+    fingers = (rn.scoped(rn.LEFT_FINGER, prefix), rn.scoped(rn.RIGHT_FINGER, prefix))
+    add_binding_pool(spec, fingers, bodies)
+
+
+def _progress(enabled: bool, **kwargs):
+    from tqdm.auto import tqdm
+
+    if kwargs.get("unit") == "sim s":
+        kwargs["bar_format"] = (
+            "{desc}: {n:.2f}/{total:.0f} sim s |{bar}| [{elapsed}<{remaining}{postfix}]"
+        )
+    return tqdm(disable=not enabled, leave=False, **kwargs)
+
+
+def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
+    """Build a scene, drop all its towels one by one and settle the pile.
+
+    The pile is returned as :meth:`TowelScene.load` would give it back (its state, forwarded):
+    right after the last step, the positions-derived quantities the camera renders would
+    still be one step behind the state, and a pile saved and loaded (a checkpoint, a shared
+    pile) would then take a different first picture than the same pile kept in memory.
+    """
+    scene = TowelScene(cfg)
+    wall = time.perf_counter()
+    scene.drop_all(progress=progress)
+    drop_sim = scene.data.time
+    info = scene.settle(progress=progress)
+    info["drop_sim_time"] = round(drop_sim, 4)
+    info["total_wall_time"] = round(time.perf_counter() - wall, 3)
+    scene.restore(scene.snapshot())
+    return scene
+
+
+def _signature_mismatch(path, saved: str, ours: str) -> str:
+    """Why a saved state does not load here; a MuJoCo version alone is named as such."""
+    old = dict(part.split("=", 1) for part in saved.split("|")[1:] if "=" in part)
+    new = dict(part.split("=", 1) for part in ours.split("|")[1:] if "=" in part)
+    same_scene = saved.split("|")[0] == ours.split("|")[0]
+    differ = [k for k in new if old.get(k) != new[k]]
+    if same_scene and differ == ["mujoco"]:
+        return (
+            f"{path}: saved under MuJoCo {old.get('mujoco')}, and this is MuJoCo "
+            f"{new['mujoco']}; a saved state loads only under the MuJoCo that wrote it "
+            f'(to go on from it: pip install -e . "mujoco=={old.get("mujoco")}")'
+        )
+    return f"{path}: saved for another scene ({saved}), not {ours}"

@@ -1,0 +1,60 @@
+"""Detecting a simulation that went unstable: NaN state, MuJoCo warnings, escaped vertices.
+
+An unstable run must never pass silently into a result. :class:`StabilityMonitor` is
+called by the scene every few steps and raises
+:class:`~towelsim.errors.SimulationUnstableError` (with the seed) on the first sign.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from towelsim.errors import SimulationUnstableError
+from towelsim.sim.layouts import Box
+
+#: MuJoCo warnings that mean the state can no longer be trusted.
+FATAL_WARNINGS = {
+    mujoco.mjtWarning.mjWARN_BADQACC: "bad acceleration (solver diverged)",
+    mujoco.mjtWarning.mjWARN_BADQVEL: "bad velocity",
+    mujoco.mjtWarning.mjWARN_BADQPOS: "bad position",
+    mujoco.mjtWarning.mjWARN_CNSTRFULL: "constraint arena full (raise PhysicsConfig memory)",
+    mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer full",
+}
+
+
+class StabilityMonitor:
+    """Checks one ``MjData`` for signs of divergence.
+
+    Args:
+        model: the compiled model.
+        bounds: vertices of towels in the scene must stay inside this box.
+        seed: seed of the scene, quoted in every error so the failure can be replayed.
+    """
+
+    def __init__(self, model: mujoco.MjModel, bounds: Box, seed: int | None):
+        self.model = model
+        self.bounds = bounds
+        self.seed = seed
+        self._seen = {w: 0 for w in FATAL_WARNINGS}
+
+    def sync(self, data: mujoco.MjData) -> None:
+        """Take the warnings already counted in ``data`` as seen (after a restore)."""
+        self._seen = {w: int(data.warning[w].number) for w in FATAL_WARNINGS}
+
+    def check(self, data: mujoco.MjData, active_vertices: np.ndarray) -> None:
+        """Raise if the state is non-finite, a new fatal warning appeared, or a vertex left."""
+        if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+            self._fail(data, "non-finite state (NaN or inf in qpos/qvel)", "nan")
+        for warning, meaning in FATAL_WARNINGS.items():
+            count = int(data.warning[warning].number)
+            if count > self._seen[warning]:
+                self._seen[warning] = count
+                self._fail(data, f"MuJoCo warning: {meaning}", "warning")
+        if len(active_vertices) and not self.bounds.contains(active_vertices).all():
+            self._fail(data, "towel vertices escaped the scene bounds", "escaped")
+
+    def _fail(self, data: mujoco.MjData, what: str, reason: str) -> None:
+        raise SimulationUnstableError(
+            f"simulation unstable at t={data.time:.3f} s: {what}", seed=self.seed, reason=reason
+        )
