@@ -162,3 +162,14 @@ def _unsettled(spec):
     from towelsim.sim.scene import TowelScene
 
     return TowelScene(spec.scene)
+
+
+def test_a_state_saved_before_the_arm_setting_keeps_its_signature():
+    """``SceneConfig.arm`` came after states were first saved: at its default it is left
+    out of the recorded config, so those piles and checkpoints still load."""
+    from towelsim.robot import robot_config
+    from towelsim.sim.scene import SceneConfig, _config_text
+
+    assert "arm=" not in _config_text(SceneConfig())
+    assert _config_text(SceneConfig()) == repr(SceneConfig()).replace(", arm=None)", ")")
+    assert "arm=RobotConfig" in _config_text(SceneConfig(arm=robot_config("basket")))

@@ -14,5 +14,12 @@
   <worldbody>
     <light pos="0.8 -0.6 2.5" dir="-0.35 0.25 -1" directional="true" diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" size="3 3 0.05" material="floor"/>
+    <!-- Where things are (read by towelsim.sim.layouts; group 4: not rendered) -->
+    <site name="support" pos="0 0 0.010" size="0.005" group="4"/>  <!-- the surface the towels land on (its z) -->
+    <site name="roi_lo" pos="-0.26 -0.18 0.013" size="0.005" group="4"/>  <!-- the region of interest handed to the planners: lower corner -->
+    <site name="roi_hi" pos="0.26 0.18 0.29" size="0.005" group="4"/>  <!-- ... upper corner -->
+    <site name="camera_mount" pos="0 0 0.96" size="0.005" group="4"/>  <!-- the D435's optical centre (looking straight down) -->
+    <site name="robot_mount" pos="0.0 -0.55 0.30" size="0.005" group="4"/>  <!-- the robot's base (the bottom of its base, on the pedestal) -->
+    <site name="carry_point" pos="0.50 -0.30 0.85" size="0.005" group="4"/>  <!-- where the gripper takes what it holds before GN is read -->
   </worldbody>
 </mujoco>

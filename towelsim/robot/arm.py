@@ -43,7 +43,7 @@ import numpy as np
 from towelsim.assets import asset_path as scene_asset_path
 from towelsim.errors import ConfigError
 from towelsim.robot import names as rn
-from towelsim.sim.layouts import Layout, get_layout
+from towelsim.sim.layouts import LAYOUTS, Layout, get_layout
 
 # -- geometry of the model (must agree with assets/ur5e/ur5e.xml) ---------------------------
 #: UR5e standard DH parameters (m).
@@ -138,17 +138,17 @@ class RobotConfig:
         return np.asarray(self.base_pos) + np.array([0.0, 0.0, DH_D1])
 
 
-#: Default placement per scene (see the module docstring).
+#: Default placement per scene (see the module docstring): the scene asset's
+#: ``robot_mount`` site (``Layout.robot_mount``).
 ROBOT_CONFIGS: dict[str, RobotConfig] = {
-    "basket": RobotConfig(base_pos=(0.0, -0.55, 0.30)),
-    "table": RobotConfig(base_pos=(0.0, -0.50, 0.90)),
+    name: RobotConfig(base_pos=layout.robot_mount) for name, layout in LAYOUTS.items()
 }
 
 
 def robot_config(scene: str | Layout) -> RobotConfig:
-    """The default :class:`RobotConfig` of a scene."""
-    name = scene.name if isinstance(scene, Layout) else get_layout(scene).name
-    return ROBOT_CONFIGS[name]
+    """The default :class:`RobotConfig` of a scene (its asset's robot mount)."""
+    layout = scene if isinstance(scene, Layout) else get_layout(scene)
+    return ROBOT_CONFIGS.get(layout.name) or RobotConfig(base_pos=layout.robot_mount)
 
 
 # -- building ---------------------------------------------------------------------------------

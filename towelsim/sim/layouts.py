@@ -1,7 +1,10 @@
 """Where things are in each scene: support surface, ROI, drop region, camera mount.
 
 World frame: z up, origin on the floor below the centre of the workspace. All lengths in
-metres. The numbers here must agree with ``assets/<scene>/<scene>.xml``.
+metres. What belongs to the scene's model is defined once, as sites of
+``assets/<scene>/scene.xml`` read here (without MuJoCo): the support surface, the ROI's
+corners, the camera mount, the robot's mount and the carry point. What is a choice of the
+drop protocol (drop region, jitter), the escape bounds and the wording stay here.
 
 Camera mount. The paper puts the D435 above the workspace looking down (Figure 1) without
 giving the distance. We mount it looking straight down (image x = world +x, image up =
@@ -58,7 +61,10 @@ class Layout:
             "other basket", Figure 1i): beside the support, out of every pile's footprint,
             high enough that a towel hanging from the pads by its corner clears the support
             (a top-down pose the UR5e reaches at every closing angle).
+        robot_mount: the robot base's default position (``RobotConfig.base_pos``).
         wording: where the towels lie, in a report's words ("in the laundry basket").
+
+    Build one from a scene asset with :func:`layout_from_asset`.
     """
 
     name: str
@@ -70,35 +76,82 @@ class Layout:
     camera_height: float
     bounds: Box
     carry_point: tuple[float, float, float]
+    robot_mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
     wording: str = ""
 
 
-BASKET = Layout(
-    name="basket",
-    asset="basket",
-    support_height=0.010,
-    roi=Box(lo=(-0.26, -0.18, 0.013), hi=(0.26, 0.18, 0.29)),
+#: the sites every scene's ``scene.xml`` defines (see the module docstring)
+SITES = ("support", "roi_lo", "roi_hi", "camera_mount", "robot_mount", "carry_point")
+
+
+def scene_sites(asset: str) -> dict[str, tuple[float, float, float]]:
+    """The positions of the :data:`SITES` in ``assets/<asset>/scene.xml`` (world frame:
+    they are children of the worldbody), read from the XML without MuJoCo."""
+    import xml.etree.ElementTree as ET
+
+    from towelsim.assets import asset_path
+    from towelsim.errors import ConfigError
+
+    root = ET.fromstring(asset_path(asset, "scene.xml").read_text())
+    found = {}
+    for site in root.iterfind("./worldbody/site"):
+        if site.get("name") in SITES:
+            x, y, z = (float(v) for v in site.get("pos", "0 0 0").split())
+            found[site.get("name")] = (x, y, z)
+    missing = [name for name in SITES if name not in found]
+    if missing:
+        raise ConfigError(f"assets/{asset}/scene.xml defines no site {missing} in its worldbody")
+    return found
+
+
+def layout_from_asset(
+    name: str,
+    *,
+    drop_half_extent: tuple[float, float],
+    drop_jitter: tuple[float, float],
+    bounds: Box,
+    wording: str,
+    asset: str | None = None,
+) -> Layout:
+    """A :class:`Layout` whose geometry comes from the scene asset's sites."""
+    from towelsim.errors import ConfigError
+
+    asset = asset or name
+    sites = scene_sites(asset)
+    camera = sites["camera_mount"]
+    if camera[:2] != (0.0, 0.0):
+        raise ConfigError(f"{asset}: the camera mount must lie on the z axis, got {camera}")
+    return Layout(
+        name=name,
+        asset=asset,
+        support_height=sites["support"][2],
+        roi=Box(lo=sites["roi_lo"], hi=sites["roi_hi"]),
+        drop_half_extent=drop_half_extent,
+        drop_jitter=drop_jitter,
+        camera_height=camera[2],
+        bounds=bounds,
+        carry_point=sites["carry_point"],
+        robot_mount=sites["robot_mount"],
+        wording=wording,
+    )
+
+
+BASKET = layout_from_asset(
+    "basket",
     drop_half_extent=(0.255, 0.175),
     drop_jitter=(0.04, 0.03),
-    camera_height=0.96,
     # wide enough for a towel hanging from the carry point beside the basket
     bounds=Box(lo=(-1.0, -1.0, -0.05), hi=(1.0, 1.0, 1.5)),
-    carry_point=(0.50, -0.30, 0.85),  # beyond the +x wall, 55 cm above the rim
     wording="in the laundry basket",
-)
+)  # carry point beyond the +x wall, 55 cm above the rim
 
-TABLE = Layout(
-    name="table",
-    asset="table",
-    support_height=0.750,
-    roi=Box(lo=(-0.35, -0.30, 0.753), hi=(0.35, 0.30, 1.2)),
+TABLE = layout_from_asset(
+    "table",
     drop_half_extent=(0.33, 0.28),
     drop_jitter=(0.05, 0.04),
-    camera_height=1.55,
     bounds=Box(lo=(-1.5, -1.5, -0.05), hi=(1.5, 1.5, 2.5)),
-    carry_point=(0.40, -0.60, 1.30),  # beyond the near edge, beside the robot, 55 cm up
     wording="on the table",
-)
+)  # carry point beyond the near edge, beside the robot, 55 cm up
 
 LAYOUTS: dict[str, Layout] = {layout.name: layout for layout in (BASKET, TABLE)}
 

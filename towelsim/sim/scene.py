@@ -355,7 +355,7 @@ class TowelScene:
         """What a saved state must match: the whole config, the model size, MuJoCo's version."""
         m = self.model
         size = f"nq={m.nq}|nv={m.nv}|nflexvert={m.nflexvert}|neq={m.neq}"
-        return f"{self.cfg!r}|{size}|mujoco={mujoco.__version__}|format={STATE_FORMAT}"
+        return f"{_config_text(self.cfg)}|{size}|mujoco={mujoco.__version__}|format={STATE_FORMAT}"
 
     # -- moving towels ---------------------------------------------------------------
     def place(self, i: int, positions: np.ndarray) -> None:
@@ -653,6 +653,14 @@ def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
     info["total_wall_time"] = round(time.perf_counter() - wall, 3)
     scene.restore(scene.snapshot())
     return scene
+
+
+def _config_text(cfg: SceneConfig) -> str:
+    """``repr(cfg)`` as saved states record it: ``arm`` (added after states were first
+    saved) appears only when set, so a state saved before it loads under its default."""
+    text = repr(cfg)
+    suffix = ", arm=None)"
+    return text[: -len(suffix)] + ")" if cfg.arm is None and text.endswith(suffix) else text
 
 
 def _signature_mismatch(path, saved: str, ours: str) -> str:
