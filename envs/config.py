@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from towelsim.assets import gripper_stroke
+
 from towelsim.errors import ConfigError
 from towelsim.runs.replan import ReplanConfig
 
@@ -138,9 +140,10 @@ class TowelPickConfig:
         if self.tries_limit < 1:
             raise ConfigError(f"max_tries must be at least 1, got {self.max_tries}")
         lo, hi = self.width_range
-        if not 0.0 < lo < hi <= 0.085 or not lo <= self.width <= hi:
+        stroke = gripper_stroke()
+        if not 0.0 < lo < hi <= stroke or not lo <= self.width <= hi:
             raise ConfigError(
-                f"need 0 < width_range[0] <= width <= width_range[1] <= 0.085 m (the "
+                f"need 0 < width_range[0] <= width <= width_range[1] <= {stroke} m (the "
                 f"gripper's stroke), got width={self.width}, width_range={self.width_range}"
             )
         if self.hole_radius < 0 or self.double_grasp_penalty < 0:

@@ -24,8 +24,18 @@ def iks() -> dict[str, R.RobotIK]:
     return {scene: R.RobotIK(scene) for scene in LAYOUTS}
 
 
+def _standalone_spec() -> mujoco.MjSpec:
+    """The robot (arm with the gripper at its flange) alone on a floor, as
+    ``assets/ur5e/scene.xml`` shows the arm: its options and floor."""
+    spec = R.robot_spec()
+    scene = mujoco.MjSpec.from_file(str(R.asset_path("scene.xml")))
+    spec.option.timestep, spec.option.integrator = scene.option.timestep, scene.option.integrator
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3.0, 3.0, 0.05])
+    return spec
+
+
 def _standalone() -> tuple[mujoco.MjModel, mujoco.MjData, R.RobotHandle]:
-    model = mujoco.MjModel.from_xml_path(str(R.asset_path("scene.xml")))
+    model = R.compile_spec(_standalone_spec())
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(rn.HOME).id)
     mujoco.mj_forward(model, data)
@@ -144,14 +154,14 @@ def _with_box(free: bool) -> tuple[mujoco.MjModel, mujoco.MjData, R.RobotHandle]
     tcp, rot = data.site(rn.TCP).xpos.copy(), data.site(rn.TCP).xmat.reshape(3, 3).copy()
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, rot.ravel())
-    spec = mujoco.MjSpec.from_file(str(R.asset_path("scene.xml")))
+    spec = _standalone_spec()
     body = spec.worldbody.add_body(name="box", pos=(tcp - 0.02 * rot[:, 2]).tolist())
     body.quat = quat.tolist()
     if free:
         body.add_freejoint()
         body.gravcomp = 1.0  # held in place until the fingers close
     body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.03, 0.015], mass=0.2)
-    model = spec.compile()
+    model = R.compile_spec(spec)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(rn.HOME).id)
     if free:
@@ -196,7 +206,7 @@ def test_attach_robot_to_a_towel_scene(scene, iks):
     spec = build_spec(SceneConfig(scene=scene, num_towels=1))
     towels_only = spec.compile()
     R.attach_robot(spec, scene)
-    model = spec.compile()
+    model = R.compile_spec(spec)
     data = mujoco.MjData(model)
     robot = R.RobotHandle(model)
     robot_joints = [model.joint(j).name for j in range(model.njnt)]
@@ -360,3 +370,23 @@ def test_a_teleport_into_a_sleeping_towel_wakes_the_pile_and_forwards_again(monk
     monkeypatch.setattr(mujoco, "mj_forward", other)
     with pytest.raises(mujoco.FatalError, match="out of memory"):
         R.forward_after_teleport(model, data)
+
+
+def test_the_arm_and_the_gripper_are_separate_assets_joined_at_the_flange():
+    """``assets/ur5e`` holds the arm alone, ``assets/gripper`` the gripper; the robot is the
+    gripper attached at the arm's flange, its names unprefixed, without MuJoCo's note."""
+    import warnings
+
+    from towelsim.assets import asset_path, gripper_stroke
+
+    arm = mujoco.MjModel.from_xml_path(str(asset_path("ur5e", "ur5e.xml")))
+    gripper = mujoco.MjModel.from_xml_path(str(asset_path("gripper", "gripper.xml")))
+    assert (arm.nu, gripper.nu) == (6, 1) and arm.nq == 6 and gripper.nq == 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model = R.compile_spec(R.robot_spec())
+    assert model.body(rn.GRIPPER).parentid[0] == model.body(rn.WRIST_3_LINK).id
+    np.testing.assert_allclose(model.body(rn.GRIPPER).pos, model.site(rn.FLANGE).pos, atol=1e-12)
+    act = model.actuator(rn.GRIPPER_ACTUATOR)
+    assert act.ctrlrange[1] == gripper_stroke() == R.MAX_OPENING
+    assert model.key(rn.HOME).qpos.size == model.nq == 8

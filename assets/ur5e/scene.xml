@@ -1,4 +1,5 @@
-<!-- The UR5e with its gripper alone on a floor, for viewing and testing. -->
+<!-- The UR5e arm alone on a floor, for viewing and testing (its gripper, assets/gripper,
+     is attached at the flange in code: towelsim.robot.arm.robot_spec). -->
 <mujoco model="ur5e scene">
   <include file="ur5e.xml"/>
   <option timestep="0.002" integrator="implicitfast"/>

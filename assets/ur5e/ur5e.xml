@@ -1,6 +1,5 @@
-<!-- Universal Robots UR5e with a two-finger parallel gripper, built for towelsim from
-     primitives. Kinematics: UR's published standard DH parameters of the UR5e
-     (d1 = 0.1625, a2 = -0.425, a3 = -0.3922, d4 = 0.1333, d5 = 0.0997, d6 = 0.0996 m,
+<!-- Universal Robots UR5e, built for towelsim from primitives. Kinematics: UR's published
+     standard DH parameters of the UR5e (d1 = 0.1625, a2 = -0.425, a3 = -0.3922, d4 = 0.1333, d5 = 0.0997, d6 = 0.0996 m,
      alpha = pi/2, 0, 0, pi/2, -pi/2, 0). Each link body sits at DH frame i-1 and turns about
      its own z axis; the next body is at Tz(d_i) Tx(a_i) Rx(alpha_i), so the forward kinematics
      is the DH chain exactly. Masses and centres of mass from UR's published dynamic
@@ -8,17 +7,9 @@
      solid cylinders of the link's size (approximate). Joint limits +-2 pi (elbow +-pi); torque
      limits 150 N m (size-3 joints) and 28 N m (size-1 wrist joints), from the datasheet.
 
-     Gripper (towelsim's own, not a vendor model): a coupling and palm on the tool flange, two
-     fingers on slide joints kept symmetric by an equality, driven through the tendon
-     left + right (= the opening between the pads) by one position actuator whose force is
-     limited to +-20 N, i.e. the pinch force of each finger. Stroke 0 to 85 mm; the finger
-     target follows ctrl through a 0.1 s first-order filter (timeconst), so the fingers close
-     at about 0.1 m/s each and the pinch force rises smoothly to the limit instead of
-     overshooting it on impact (a Robotiq 2F-85 closes at up to 0.15 m/s). ctrl may go 5 mm
-     below closed: commanded there the servo presses with its force limit once the fingers are
-     blocked (towelsim.robot.RobotHandle.grip). Pads 40 mm long, 20 mm wide, 8 mm thick (square tips), friction 1.0,
-     priority 1; the fingers stop 1 mm short of the pads meeting. The TCP site sits midway between the pad tips with
-     z = approach (out of the gripper) and x = the closing axis.
+
+     The tool flange is the site "flange"; the gripper (assets/gripper) is attached there in
+     code (towelsim.robot.arm.robot_spec).
 
      Collision: capsules and boxes in class "collision" (contype 2, conaffinity 1), so the
      robot collides with the scene and the towels but never with itself. -->
@@ -40,11 +31,6 @@
       <default class="collision">
         <geom type="capsule" contype="2" conaffinity="1" group="3" density="0" condim="3"
               friction="0.5 0.005 0.0001" rgba="0.5 0.5 0.5 0.4"/>
-        <default class="pad">
-          <geom type="box" friction="1.0 0.005 0.0001" condim="3" rgba="0.15 0.15 0.15 1"
-                priority="1" solref="0.01 1" solimp="0.95 0.99 0.001"
-                group="2"/>
-        </default>
       </default>
       <default class="size3">
         <joint actuatorfrcrange="-150 150"/>
@@ -57,9 +43,6 @@
       <default class="size1">
         <joint actuatorfrcrange="-28 28"/>
         <position kp="500" kv="100" forcerange="-28 28"/>
-      </default>
-      <default class="finger">
-        <joint type="slide" range="0.0005 0.0425" armature="0.05" damping="10"/>
       </default>
     </default>
   </default>
@@ -113,37 +96,6 @@
                   <geom class="visual" size="0.0375 0.01" pos="0 0 0.0896"/>
                   <geom class="collision" size="0.04" fromto="0 0 -0.04 0 0 0.0746"/>
                   <site name="flange" pos="0 0 0.0996" size="0.005" group="4"/>
-
-                  <body name="gripper" gravcomp="1" pos="0 0 0.0996">
-                    <inertial mass="0.7" pos="0 0 0.045" diaginertia="0.0012 0.0008 0.0009"/>
-                    <geom class="visual" size="0.0375 0.006" pos="0 0 0.006"
-                          rgba="0.25 0.25 0.27 1"/>
-                    <geom name="palm" class="visual" type="box" size="0.065 0.025 0.035"
-                          pos="0 0 0.047" rgba="0.30 0.30 0.32 1"/>
-                    <geom class="collision" type="cylinder" size="0.0375 0.006" pos="0 0 0.006"/>
-                    <geom class="collision" type="box" size="0.065 0.025 0.035" pos="0 0 0.047"/>
-                    <site name="tcp" pos="0 0 0.152" size="0.004" rgba="1 0.2 0.2 1" group="4"/>
-
-                    <body name="left_finger" gravcomp="1" pos="0 0 0.082">
-                      <inertial mass="0.05" pos="0.005 0 0.03" diaginertia="2e-5 2e-5 5e-6"/>
-                      <joint name="left_finger" class="finger" axis="1 0 0"/>
-                      <geom class="visual" type="box" size="0.005 0.01 0.015" pos="0.007 0 0.015"/>
-                      <geom class="collision" type="box" size="0.005 0.01 0.015"
-                            pos="0.007 0 0.015"/>
-                      <geom name="left_pad" class="pad" size="0.004 0.01 0.02"
-                            pos="0.004 0 0.05"/>
-                    </body>
-                    <body name="right_finger" gravcomp="1" pos="0 0 0.082">
-                      <inertial mass="0.05" pos="-0.005 0 0.03" diaginertia="2e-5 2e-5 5e-6"/>
-                      <joint name="right_finger" class="finger" axis="-1 0 0"/>
-                      <geom class="visual" type="box" size="0.005 0.01 0.015"
-                            pos="-0.007 0 0.015"/>
-                      <geom class="collision" type="box" size="0.005 0.01 0.015"
-                            pos="-0.007 0 0.015"/>
-                      <geom name="right_pad" class="pad" size="0.004 0.01 0.02"
-                            pos="-0.004 0 0.05"/>
-                    </body>
-                  </body>
                 </body>
               </body>
             </body>
@@ -153,22 +105,6 @@
     </body>
   </worldbody>
 
-  <contact>
-    <exclude body1="left_finger" body2="right_finger"/>
-  </contact>
-
-  <tendon>
-    <fixed name="opening">
-      <joint joint="left_finger" coef="1"/>
-      <joint joint="right_finger" coef="1"/>
-    </fixed>
-  </tendon>
-
-  <equality>
-    <joint name="finger_coupling" joint1="right_finger" joint2="left_finger" polycoef="0 1 0 0 0"
-           solref="0.005 1"/>
-  </equality>
-
   <actuator>
     <position name="shoulder_pan" joint="shoulder_pan" class="size3"/>
     <position name="shoulder_lift" joint="shoulder_lift" class="size3"/>
@@ -176,12 +112,10 @@
     <position name="wrist_1" joint="wrist_1" class="size1"/>
     <position name="wrist_2" joint="wrist_2" class="size1"/>
     <position name="wrist_3" joint="wrist_3" class="size1"/>
-    <position name="gripper" tendon="opening" kp="5000" dampratio="1" timeconst="0.1" ctrlrange="-0.005 0.085"
-              forcerange="-20 20"/>
   </actuator>
 
   <keyframe>
-    <key name="home" qpos="-1.5052 -2.1462 2.0631 -1.4878 -1.5708 -1.5052 0.015 0.015"
-         ctrl="-1.5052 -2.1462 2.0631 -1.4878 -1.5708 -1.5052 0.03" act="0.03"/>
+    <key name="home" qpos="-1.5052 -2.1462 2.0631 -1.4878 -1.5708 -1.5052"
+         ctrl="-1.5052 -2.1462 2.0631 -1.4878 -1.5708 -1.5052"/>
   </keyframe>
 </mujoco>

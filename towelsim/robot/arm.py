@@ -31,8 +31,11 @@ joint names and the world frame are those of the towel scene.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import sys
+import warnings
 from collections.abc import Sequence
 from importlib import resources
 
@@ -41,6 +44,7 @@ import mujoco
 import numpy as np
 
 from towelsim.assets import asset_path as scene_asset_path
+from towelsim.assets import gripper_stroke
 from towelsim.errors import ConfigError
 from towelsim.robot import names as rn
 from towelsim.sim.layouts import LAYOUTS, Layout, get_layout
@@ -52,8 +56,8 @@ DH_D1, DH_A2, DH_A3, DH_D4, DH_D5, DH_D6 = 0.1625, -0.425, -0.3922, 0.1333, 0.09
 TOOL_LENGTH = 0.152
 #: Pad length along the approach axis, upward from the TCP (m).
 PAD_LENGTH = 0.040
-#: Largest opening between the pads (m).
-MAX_OPENING = 0.085
+#: Largest opening between the pads (m): the gripper asset's stroke.
+MAX_OPENING = gripper_stroke()
 #: How far past closed the gripper servo may be commanded (m): commanded there, the
 #: position servo (kp 5000 N/m) exerts its force limit whenever the fingers are blocked, at
 #: their stop or on an object, as a force-controlled gripper does (``grip``).
@@ -157,18 +161,60 @@ def asset_path(*parts: str):
     return scene_asset_path("ur5e", *parts)
 
 
+#: the arm's and the gripper's asset folders, and the arm's site the gripper is attached to
+ARM_ASSET, GRIPPER_ASSET, FLANGE_SITE = "ur5e", "gripper", "flange"
+
+
 def robot_spec(cfg: RobotConfig | None = None) -> mujoco.MjSpec:
-    """The arm and gripper alone (``assets/ur5e/ur5e.xml``), gripper force set from ``cfg``."""
+    """The arm (``assets/ur5e/ur5e.xml``) with the gripper (``assets/gripper/gripper.xml``)
+    attached at its flange, the gripper's force limit and the stand-by opening from
+    ``cfg``. The two are separate assets: another gripper is another folder with the same
+    element names (``towelsim.robot.names``)."""
     cfg = cfg or RobotConfig()
-    with resources.as_file(asset_path("ur5e.xml")) as xml:
+    with resources.as_file(scene_asset_path(ARM_ASSET, "ur5e.xml")) as xml:
         spec = mujoco.MjSpec.from_file(str(xml))
+    with resources.as_file(scene_asset_path(GRIPPER_ASSET, "gripper.xml")) as xml:
+        gripper = mujoco.MjSpec.from_file(str(xml))
+    key = spec.key(rn.HOME)
+    arm_qpos, arm_ctrl = list(key.qpos), list(key.ctrl)
+    with no_empty_prefix_warning():  # its names stay the robot's own (towelsim.robot.names)
+        spec.attach(gripper, site=spec.site(FLANGE_SITE), prefix="")
     spec.actuator(rn.GRIPPER_ACTUATOR).forcerange = [-cfg.grip_force, cfg.grip_force]
     key = spec.key(rn.HOME)
-    ctrl, qpos = list(key.ctrl), list(key.qpos)
-    key.ctrl = ctrl[:-1] + [cfg.opening]
+    key.qpos = arm_qpos + [cfg.opening / 2, cfg.opening / 2]
+    key.ctrl = arm_ctrl + [cfg.opening]
     key.act = [cfg.opening]
-    key.qpos = qpos[:-2] + [cfg.opening / 2, cfg.opening / 2]
     return spec
+
+
+_EMPTY_PREFIX = "Attaching a spec with an empty prefix"
+
+
+@contextlib.contextmanager
+def no_empty_prefix_warning():
+    """Silence MuJoCo's note that a spec attached with an empty prefix may not save to XML
+    (towelsim never saves the robot's model; its gripper keeps unprefixed names), and only
+    that note: any other MuJoCo warning meanwhile is printed as MuJoCo prints it. Wrap the
+    attach and the compile of a spec holding the robot in it (:func:`compile_spec`)."""
+    previous = mujoco.get_mju_user_warning()
+
+    def handler(message: str) -> None:
+        if _EMPTY_PREFIX not in message:
+            print(f"WARNING: {message}", file=sys.stderr)
+
+    mujoco.set_mju_user_warning(handler)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", _EMPTY_PREFIX)
+            yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """``spec.compile()`` of a spec holding the robot, without the empty-prefix note."""
+    with no_empty_prefix_warning():
+        return spec.compile()
 
 
 def attach_robot(spec: mujoco.MjSpec, layout: Layout | str, cfg: RobotConfig | None = None) -> None:
@@ -211,7 +257,7 @@ def robot_only_model(
     else:
         spec = mujoco.MjSpec()
     attach_robot(spec, layout, cfg)
-    return spec.compile()
+    return compile_spec(spec)
 
 
 # -- state in a scene -------------------------------------------------------------------------

@@ -43,7 +43,14 @@ from collections.abc import Callable
 import numpy as np
 
 from towelsim.errors import ConfigError, SimulationUnstableError
-from towelsim.robot.arm import RobotIK, TcpPose, grasp_pose, interpolate, pre_grasp
+from towelsim.robot.arm import (
+    MAX_OPENING,
+    RobotIK,
+    TcpPose,
+    grasp_pose,
+    interpolate,
+    pre_grasp,
+)
 from towelsim.robot.outcome import Failure, GNConfig, carried_towels, footprint, lifted_towels
 from towelsim.robot.pinch import Pinch, PinchConfig
 from towelsim.sim.scene import TowelScene
@@ -454,7 +461,7 @@ class Picker:
     def _stand_by(self) -> None:
         m, d = self.scene.model, self.scene.data
         self._release()
-        self.robot.set_opening(m, d, 0.085)
+        self.robot.set_opening(m, d, MAX_OPENING)
         self.robot.reset_home(m, d)
 
     # -- observations --------------------------------------------------------------------------

@@ -240,7 +240,12 @@ class TowelScene:
 
             attach_robot(self.spec, self.layout, cfg.arm)
             _add_pinch_bindings(self.spec, cfg)
-        self.model = self.spec.compile()
+        if cfg.robot:
+            from towelsim.robot.arm import compile_spec
+
+            self.model = compile_spec(self.spec)
+        else:
+            self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.robot = None
         if cfg.robot:
