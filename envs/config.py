@@ -55,8 +55,10 @@ class TowelPickConfig:
             config and MuJoCo version), reused instead of dropping and settling again;
             ``True`` = ``~/.cache/towelsim/piles`` (``$XDG_CACHE_HOME``); ``None`` = none.
         info_ids: put the ground-truth towel id of every observed pixel in ``info``.
-        info_timings: put wall-clock timings in ``info`` (they differ between identical
-            runs; turn off where infos are compared, e.g. ``check_env``).
+        info_timings: put wall-clock timings in ``info`` (``info["timings"]``, the wall
+            times of the pile's settle record and of ``info["record"]``). Off by default:
+            they differ between identical runs, so with them ``check_env``'s determinism
+            check fails; turn on to profile.
         render_size: (width, height) of the ``rgb_array`` side view.
         replan: what a step does with a grasp the arm cannot execute, the benchmark's
             rule (``towelsim.runs.trial.ReplanConfig``, default the same as ``towelsim
@@ -87,7 +89,7 @@ class TowelPickConfig:
     max_tries: int | None = None
     pile_cache: str | Path | bool | None = None
     info_ids: bool = True
-    info_timings: bool = True
+    info_timings: bool = False
     render_size: tuple[int, int] = (480, 360)
     replan: ReplanConfig = dataclasses.field(default_factory=ReplanConfig)
 

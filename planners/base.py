@@ -160,6 +160,14 @@ class Grasp:
     def ok(self) -> bool:
         return True
 
+    def __repr__(self) -> str:
+        """One line: where, how turned, how wide (``debug`` is left out: ``grasp.debug``)."""
+        x, y, z = (float(v) for v in self.position)
+        return (
+            f"Grasp(position=({x:.4f}, {y:.4f}, {z:.4f}) m, w={float(self.w):.3f} rad, "
+            f"width={float(self.width) * 1e3:.1f} mm, planner={self.planner!r})"
+        )
+
     def closing_direction(self) -> np.ndarray:
         """Unit direction along which the fingers close, in the frame of ``position``."""
         camera_y = np.cross(self.approach, self.camera_x)
@@ -200,6 +208,9 @@ class NoGrasp:
     @property
     def ok(self) -> bool:
         return False
+
+    def __repr__(self) -> str:
+        return f"NoGrasp(code={self.code!r}, reason={self.reason!r}, planner={self.planner!r})"
 
     def to_dict(self) -> dict[str, Any]:
         return {

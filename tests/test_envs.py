@@ -32,7 +32,7 @@ from towelsim import planners
 from towelsim.errors import ConfigError
 from towelsim.sim.layouts import Box
 
-CHEAP = {"towel": "square_towel", "num_towels": 1, "decimation": 4, "info_timings": False}
+CHEAP = {"towel": "square_towel", "num_towels": 1, "decimation": 4}
 #: the image corner: outside the ROI of both scenes, a try that is scored without physics
 CORNER = np.array([-1.0, -1.0, 0.0], dtype=np.float32)
 
@@ -349,4 +349,16 @@ def test_an_unreachable_grasp_is_a_rejected_step_and_not_a_try():
     obs, reward, terminated, truncated, info = env.step(other)
     assert not info["rejected"] and info["failure"] == "unreachable" and info["tries"] == 1
     assert info["record"]["replans"] == 1 and info["record"]["planner"] == "action"
+    env.close()
+
+
+def test_wall_clock_timings_are_opt_in():
+    """The first thing an RL user runs is ``check_env``, whose determinism test compares
+    infos: wall-clock timings are off by default (``test_check_env`` runs the checker on the
+    shipped defaults, only cheaper), and ``info_timings=True`` puts them back."""
+    assert TowelPickConfig().info_timings is False
+    env = make("towelsim/TowelPickTable-v0", info_timings=True, max_tries=1)
+    _, info = env.reset(seed=0)
+    _, _, _, _, info = env.step(CORNER)
+    assert "timings" in info and "wall_s" in info["record"]
     env.close()

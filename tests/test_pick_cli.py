@@ -127,3 +127,25 @@ def test_bench_physics_times_a_preset_at_a_mesh(tmp_path, capsys, keep_cores):
     assert row["preset"] == "fast" and row["mesh_spacing"] == 0.05
     assert row["vertices"] == 49 and row["settled"]
     assert "preset fast, mesh 50 mm" in capsys.readouterr().out
+
+
+def test_a_count_below_one_is_refused_before_any_work(capsys):
+    from towelsim.cli import main
+
+    for args in (["--tries", "-1"], ["--tries", "0"], ["--towels", "0"], ["--tries", "two"]):
+        with pytest.raises(SystemExit) as stop:
+            main(["pick", *args])
+        assert stop.value.code == 2
+    assert "at least 1" in capsys.readouterr().err
+
+
+def test_towelsim_version(capsys):
+    import towelsim
+    from towelsim.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert (
+        stop.value.code == 0
+        and capsys.readouterr().out.strip() == f"towelsim {towelsim.__version__}"
+    )

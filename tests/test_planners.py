@@ -207,3 +207,17 @@ def test_import_has_no_side_effects_and_no_mujoco():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_grasp_prints_in_one_line_without_its_debug_arrays():
+    from towelsim.planners.base import Grasp, NoGrasp
+
+    g = Grasp(np.array([0.1, -0.2, 0.8]), np.array([0, 0, -1.0]), 0.5, 0.03, "x")
+    g.debug["segments"] = np.zeros((1000, 3))
+    text = repr(g)
+    assert "\\n" not in text and len(text) < 120 and "segments" not in text
+    assert (
+        text
+        == "Grasp(position=(0.1000, -0.2000, 0.8000) m, w=0.500 rad, width=30.0 mm, planner='x')"
+    )
+    assert repr(NoGrasp("empty", "x", code="empty_cloud")).startswith("NoGrasp(code='empty_cloud'")

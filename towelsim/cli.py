@@ -40,7 +40,10 @@ BENCHES: dict[str, tuple[str, str]] = {
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     """Build the parser; only the module of the chosen subcommand is imported."""
+    from towelsim import __version__
+
     parser = argparse.ArgumentParser(prog="towelsim", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"towelsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)

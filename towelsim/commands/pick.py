@@ -14,7 +14,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.commands import add_grasp_model
+    from towelsim.commands import add_grasp_model, positive_int
     from towelsim.planners import registry
     from towelsim.sim import presets
     from towelsim.sim.layouts import LAYOUTS
@@ -22,9 +22,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--scene", choices=sorted(LAYOUTS), default="table")
     parser.add_argument("--towel", choices=sorted(TOWEL_KINDS), default="square_towel")
-    parser.add_argument("--towels", type=int, default=3)
+    parser.add_argument("--towels", type=positive_int, default=3, help="towels in the pile")
     parser.add_argument("--planner", choices=registry.names(), default="convex_wrinkle")
-    parser.add_argument("--tries", type=int, default=3)
+    parser.add_argument(
+        "--tries",
+        type=positive_int,
+        default=3,
+        help="at most this many tries (fewer if the pile empties)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out/pick"))
     parser.add_argument(
@@ -34,7 +39,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"physics preset (default {presets.DEFAULT_PRESET})",
     )
     add_grasp_model(parser)
-    parser.add_argument("--video", action="store_true", help="write tries.gif and try_K.png")
+    parser.add_argument(
+        "--video",
+        action="store_true",
+        help="also write tries.gif and tries_strip.png (side camera)",
+    )
     parser.add_argument("--quiet", action="store_true")
 
 

@@ -99,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
     write_json(args.out / "scene.json", record)
     settled = "settled" if scene.settle_info["settled"] else "NOT settled (see scene.json)"
     print(
-        f"{cfg.num_towels} x {cfg.towel} in the {cfg.scene}, seed {cfg.seed}: {settled} after "
+        f"{cfg.num_towels} x {cfg.towel} {scene.layout.wording or cfg.scene}, seed {cfg.seed}: "
+        f"{settled} after "
         f"{scene.settle_info['settle_sim_time']:.2f} s simulated, {record['wall_time']:.1f} s wall;"
         f" {len(roi)} ROI points -> {args.out}"
     )
