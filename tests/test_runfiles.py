@@ -212,6 +212,20 @@ def test_pack_unfinished_keeps_checkpoints_and_pictures(tmp_path):
     assert saved.exists() and picture.exists() and checkpoint.read_json(saved)["next_try"] == 0
 
 
+def test_pack_unpack_gives_the_plain_run_back_for_an_older_revision(tmp_path, capsys):
+    """What an older towelsim (before packing) needs to resume a packed stopped run."""
+    first, second = _spec(1), _spec(2)
+    run_dir = _run(tmp_path, [first, second], finished=[first])
+    log = (run_dir / LOG).read_bytes()
+    result = (experiment_dir(run_dir, first) / checkpoint.RESULT).read_bytes()
+    runfiles.pack_run(run_dir, unfinished=True)
+    assert not (run_dir / LOG).exists()
+    assert main(["pack", "--unpack", str(run_dir)]) == 0
+    assert "2 files unpacked" in capsys.readouterr().out
+    assert (run_dir / LOG).read_bytes() == log
+    assert (experiment_dir(run_dir, first) / checkpoint.RESULT).read_bytes() == result
+
+
 def test_pack_run_keeps_the_pictures_while_no_sheet_is_drawn(tmp_path):
     run_dir = _run(tmp_path, [_spec(1)], finished=[_spec(1)])
     _png(run_dir / "gallery" / "table_1_e01_t00_cloud.png")
