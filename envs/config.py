@@ -43,7 +43,8 @@ class TowelPickConfig:
         observe_roi_mask: add ``"roi_mask"``, the pixels whose point lies in the ROI.
         action_width: add the finger opening as a fourth action component.
         width: finger opening (m) when the action does not set it (the paper's 30 mm).
-        width_range: opening (m) that action values -1 and +1 map to.
+        width_range: opening (m) that action values -1 and +1 map to (up to the gripper's
+            stroke, read from its asset: ``towelsim.assets.gripper_stroke``).
         roi_only: grasps whose 3-D point lies outside the x-y footprint of the scene's ROI
             (the basket interior, the table's reachable working area) or above it are not
             executed (``no_grasp``).
@@ -82,7 +83,7 @@ class TowelPickConfig:
     observe_roi_mask: bool = False
     action_width: bool = False
     width: float = 0.030
-    width_range: tuple[float, float] = (0.015, 0.085)
+    width_range: tuple[float, float] = (0.015, gripper_stroke())
     roi_only: bool = True
     hole_radius: int = 8
     double_grasp_penalty: float = 0.5
