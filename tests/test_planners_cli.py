@@ -71,3 +71,61 @@ def test_k_sweep_figure(ridge_ply, tmp_path):
 
     assert k_sweep.main([str(ridge_ply), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "k_sweep.png").stat().st_size > 0
+
+
+def test_plan_on_a_scene_cloud_uses_the_scenes_roi(tmp_path, capsys):
+    """``towelsim scene`` writes the full cloud and scene.json: plan reads the ROI there,
+    in the camera frame (a camera looking down, image x = world x, image y = -world y)."""
+    from towelsim.commands.plan import scene_roi
+
+    rotation = np.diag([1.0, -1.0, -1.0])  # camera-to-world, looking straight down
+    record = {
+        "camera": {"pose": {"position": [0.0, 0.0, 1.0], "rotation": rotation.tolist()}},
+        "roi": {"lo": [-0.2, -0.1, 0.0], "hi": [0.2, 0.3, 0.25]},
+    }
+    (tmp_path / "scene.json").write_text(json.dumps(record))
+    cloud = tmp_path / "cloud.ply"
+    cloud.write_text("")
+    lo_hi = scene_roi(cloud)
+    np.testing.assert_allclose(lo_hi, [-0.2, -0.3, 0.75, 0.2, 0.1, 1.0])
+    assert "ROI from" in capsys.readouterr().err
+    assert scene_roi(tmp_path / "cloud_roi.ply") is None  # the ROI cloud is planned as is
+    assert scene_roi(tmp_path / "elsewhere" / "cloud.ply") is None  # no scene.json
+
+
+def test_an_unwritable_out_is_refused_before_any_work(tmp_path, capsys, ridge_ply):
+    """One line and exit status 2, before the simulation: ``--out`` under a file (root
+    ignores permission bits, so a read-only folder would not stop it)."""
+    from towelsim.cli import main
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    out = str(blocker / "out")
+    for args in (
+        ["scene", "--towels", "1", "--out", out],
+        ["pick", "--towels", "1", "--out", out],
+        ["reproduce", "--quick", "--table", "6", "--out", out],
+        ["compare", "--tries", "1", "--out", out],
+        ["plan", str(ridge_ply), "--out", out],
+    ):
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert "cannot write to --out" in err and "Traceback" not in err
+
+
+def test_pick_refuses_an_out_holding_earlier_tries(tmp_path, capsys):
+    from towelsim.cli import main
+
+    (tmp_path / "tries.jsonl").write_text("{}\n")
+    assert main(["pick", "--towels", "1", "--out", str(tmp_path)]) == 2
+    assert "earlier pick" in capsys.readouterr().err
+
+
+def test_the_help_shows_the_defaults(capsys):
+    from towelsim.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["pick", "--help"])
+    text = capsys.readouterr().out
+    for snippet in ("(default: table)", "(default: 3)", "(default: convex_wrinkle)"):
+        assert snippet in text

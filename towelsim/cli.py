@@ -38,6 +38,23 @@ BENCHES: dict[str, tuple[str, str]] = {
 }
 
 
+class _Help(argparse.HelpFormatter):
+    """Help that shows every option's default, unless its text already names it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "default" in text.lower()
+            or default is None
+            or default is False
+            or default == argparse.SUPPRESS
+            or not action.option_strings
+        ):
+            return text
+        return f"{text} (default: %(default)s)" if text else "default: %(default)s"
+
+
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     """Build the parser; only the module of the chosen subcommand is imported."""
     from towelsim import __version__
@@ -46,14 +63,14 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"towelsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, help_) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_, description=help_)
+        p = sub.add_parser(name, help=help_, description=help_, formatter_class=_Help)
         p.set_defaults(_module=module)
         if argv[:1] == [name]:
             importlib.import_module(module).add_arguments(p)
     bench = sub.add_parser("bench", help="benchmarks that print figures for BENCHMARKS.md")
     bench_sub = bench.add_subparsers(dest="bench", required=True)
     for name, (module, help_) in BENCHES.items():
-        p = bench_sub.add_parser(name, help=help_, description=help_)
+        p = bench_sub.add_parser(name, help=help_, description=help_, formatter_class=_Help)
         p.set_defaults(_module=module)
         if argv[:2] == ["bench", name]:
             importlib.import_module(module).add_arguments(p)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import re
 import time
+from pathlib import Path
 
 #: exit status of a run that ``--stop-after`` stopped (the same command resumes it)
 STOPPED = 3
@@ -35,6 +36,24 @@ def add_grasp_model(parser: argparse.ArgumentParser) -> None:
         "with the measured grip force; the default) or contact (MuJoCo contact friction "
         f"alone, which rarely holds a towel; for study). Default {DEFAULT_GRASP_MODEL}",
     )
+
+
+def writable_dir(path: Path) -> Path:
+    """Create ``path`` if needed and check that files can be written in it, before any
+    work starts (a typed ``ConfigError``: one line and exit status 2, not a traceback
+    after minutes of simulation)."""
+    import tempfile
+
+    from towelsim.errors import ConfigError
+
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".towelsim-write-test-"):
+            pass
+    except OSError as err:
+        raise ConfigError(f"cannot write to --out {path}: {err.strerror or err}") from None
+    return path
 
 
 def positive_int(text: str) -> int:

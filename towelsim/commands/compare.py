@@ -51,13 +51,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.commands import STOPPED, deadline, stop_text
+    from towelsim.commands import STOPPED, deadline, stop_text, writable_dir
     from towelsim.paper.protocols import compare_specs
     from towelsim.runs.campaign import run_campaign
     from towelsim.runs.run_info import run_metadata
 
     cfg = config_from_args(args)
     specs = compare_specs(cfg)
+    writable_dir(args.out)
     if args.report:
         return _report_only(cfg, specs, args.out)
     meta = {**run_metadata(getattr(args, "_argv", None)), "config": dataclasses.asdict(cfg)}

@@ -20,18 +20,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from towelsim.sim.layouts import LAYOUTS
     from towelsim.sim.towels import TOWEL_KINDS
 
-    parser.add_argument("--scene", choices=sorted(LAYOUTS), default="table")
-    parser.add_argument("--towel", choices=sorted(TOWEL_KINDS), default="square_towel")
+    parser.add_argument(
+        "--scene", choices=sorted(LAYOUTS), default="table", help="where the pile lies"
+    )
+    parser.add_argument(
+        "--towel", choices=sorted(TOWEL_KINDS), default="square_towel", help="towel kind"
+    )
     parser.add_argument("--towels", type=positive_int, default=3, help="towels in the pile")
-    parser.add_argument("--planner", choices=registry.names(), default="convex_wrinkle")
+    parser.add_argument(
+        "--planner", choices=registry.names(), default="convex_wrinkle", help="grasp planner"
+    )
     parser.add_argument(
         "--tries",
         type=positive_int,
         default=3,
         help="at most this many tries (fewer if the pile empties)",
     )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("out/pick"))
+    parser.add_argument("--seed", type=int, default=0, help="seed of the pile")
+    parser.add_argument(
+        "--out", type=Path, default=Path("out/pick"), help="folder for tries.jsonl, pick.json"
+    )
     parser.add_argument(
         "--physics",
         choices=presets.names(),
@@ -44,13 +52,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also write tries.gif and tries_strip.png (side camera)",
     )
-    parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 def run(args: argparse.Namespace) -> int:
+    from towelsim.commands import writable_dir
+    from towelsim.errors import ConfigError
     from towelsim.runs.stack import StackSpec, build
     from towelsim.runs.trial import run_tries
 
+    if (args.out / "tries.jsonl").exists():
+        raise ConfigError(
+            f"{args.out} holds the tries of an earlier pick (tries.jsonl); choose another "
+            "--out or delete it (pick does not resume: towelsim reproduce and compare do)"
+        )
+    writable_dir(args.out)
     spec = StackSpec.from_preset(
         args.physics,
         scene=args.scene,

@@ -36,15 +36,52 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from towelsim import planners
+    from towelsim.commands import writable_dir
     from towelsim.planners.io import read_cloud
 
+    if args.out is not None:
+        writable_dir(args.out)
     cloud = read_cloud(args.cloud)
+    if args.roi is None:
+        args.roi = scene_roi(args.cloud)
     planner = planners.get(args.planner, **_overrides(args))
     result = planner.plan(cloud, None)
     if args.out is not None:
         _pictures(result, cloud, args.out)
     print(json.dumps(_summary(result, args)) if args.json else _text(result))
     return 0 if result.ok else 1
+
+
+def scene_roi(cloud_path: Path) -> list[float] | None:
+    """The ROI of a ``towelsim scene`` output, in the camera frame, when ``cloud_path`` is
+    its full cloud (``cloud.ply`` beside a ``scene.json``): the scene's world box
+    transformed into the camera frame (its corners' bounds; the camera looks straight down,
+    so the box stays a box): planned on whole, such a cloud's grasp would land on the floor
+    beside the basket. ``None`` for any other cloud, which is planned on as given (a real
+    D435's, say); ``--roi`` overrides both."""
+    import numpy as np
+
+    record_path = Path(cloud_path).with_name("scene.json")
+    if Path(cloud_path).name != "cloud.ply" or not record_path.exists():
+        return None
+    try:
+        record = json.loads(record_path.read_text())
+        pose, roi = record["camera"]["pose"], record["roi"]
+    except (OSError, ValueError, KeyError) as err:
+        raise ConfigError(
+            f"{record_path} does not give the scene's ROI ({err}); plan on "
+            f"{Path(cloud_path).with_name('cloud_roi.ply')} or pass --roi"
+        ) from None
+    from towelsim.planners.base import CameraPose
+
+    camera = CameraPose(np.asarray(pose["position"]), np.asarray(pose["rotation"]))
+    lo, hi = np.asarray(roi["lo"]), np.asarray(roi["hi"])
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    local = camera.to_camera(corners)
+    print(f"ROI from {record_path} (the scene's, in the camera frame)", file=sys.stderr)
+    return [*local.min(axis=0).tolist(), *local.max(axis=0).tolist()]
 
 
 def _overrides(args: argparse.Namespace) -> dict:

@@ -104,7 +104,7 @@ def config_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.commands import STOPPED, deadline, stop_text
+    from towelsim.commands import STOPPED, deadline, stop_text, writable_dir
     from towelsim.paper.protocols import table_specs
     from towelsim.runs.campaign import run_campaign
     from towelsim.runs.merge import merged_from
@@ -112,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     specs = table_specs(cfg)
+    writable_dir(args.out)
     meta = run_metadata(getattr(args, "_argv", None))
     meta["config"] = dataclasses.asdict(cfg)
     if args.merge_from:

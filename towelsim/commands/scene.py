@@ -60,11 +60,13 @@ def run(args: argparse.Namespace) -> int:
     import mujoco
     import numpy as np
 
+    from towelsim.commands import writable_dir
     from towelsim.sensing.outputs import write_frame, write_json
     from towelsim.sensing.sensor import D435, D435Config
     from towelsim.sim.scene import make_pile
 
     cfg = config_from_args(args)
+    writable_dir(args.out)
     width, height = (int(v) for v in args.resolution.split("x"))
     camera_cfg = D435Config(width=width, height=height)
     if args.no_noise:
