@@ -199,6 +199,17 @@ def test_report_writes_the_finished_experiments_and_runs_nothing(serial, tmp_pat
     assert [r["experiment"] for r in rows] == ["1", "total"]
 
 
+def test_the_end_of_a_run_prints_every_table_beside_the_paper(serial, tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(serial, out)
+    assert _reproduce(out, "--experiments", "2", "--tries", "2", "--report") == 0
+    text = capsys.readouterr().out
+    assert "Table 6: GN 0/1/2 = " in text and "paper 21/75/4 in 100, 75.0%" in text
+    assert f"summary: {out / 'summary.md'}" in text
+
+
 def test_report_needs_a_run_with_the_same_arguments(serial, tmp_path):
     assert _reproduce(tmp_path / "empty", "--report") == 2  # no run.json there
     assert _reproduce(serial, "--experiments", "3", "--tries", "2", "--report") == 2

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         _report_only(cfg, specs, args.out, stop_text(args.stop_after))
         return STOPPED
     _print(write_outputs(cfg, specs, outcome, args.out, meta))
-    print(f"-> {args.out}")
+    print(f"summary: {args.out / 'compare.md'}")
     return 1 if outcome.errors else 0
 
 

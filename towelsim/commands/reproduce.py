@@ -136,8 +136,7 @@ def run(args: argparse.Namespace) -> int:
     if outcome.stopped:
         _report_only(cfg, specs, args.out, stop_text(args.stop_after))
         return STOPPED
-    print(write_outputs(cfg, specs, outcome, args.out, meta)["headline"])
-    print(f"-> {args.out}")
+    _print(write_outputs(cfg, specs, outcome, args.out, meta), args.out)
     return 1 if outcome.errors else 0
 
 
@@ -156,9 +155,19 @@ def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
 
     outcome, meta = read_for_report("reproduce", specs, out, stopped_by)
     summary = write_outputs(cfg, specs, outcome, out, meta)
-    print(summary["headline"])
-    print(f"{meta['report_only']} -> {out}")
+    _print(summary, out, meta["report_only"])
     return 0
+
+
+def _print(summary: dict, out: Path, note: str = "") -> None:
+    """The tables' GN counts beside the paper's, and where the summary is."""
+    from towelsim.reporting.summary import console_lines
+
+    for line in console_lines(summary):
+        print(line)
+    if note:
+        print(note)
+    print(f"summary: {out / 'summary.md'}")
 
 
 def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:

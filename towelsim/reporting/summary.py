@@ -106,6 +106,30 @@ def _headline(data: dict) -> str:
     )
 
 
+def console_lines(data: dict) -> list[str]:
+    """What the end of ``towelsim reproduce`` prints: every table's GN counts and success
+    beside the paper's, the Tables 1–4 headline and Table 6 minus Table 5."""
+    lines = []
+    for t in data["tables"]:
+        gn = "/".join(str(g) for g in t["gn"])
+        paper_gn = "/".join(str(g) for g in t["paper_gn"])
+        ours = _back(t["success"]).percent() if t["tries"] else "– (no tries)"
+        lines.append(
+            f"Table {t['table']}: GN 0/1/2 = {gn} in {t['tries']} tries, success {ours}; "
+            f"paper {paper_gn} in {t['paper_tries']}, {_back(t['paper_success']).percent()}"
+        )
+    if data.get("overall"):
+        lines.append(data["headline"])
+    five_six = data.get("table_6_minus_5")
+    if five_six:
+        lines.append(
+            "Table 6 minus Table 5: towelsim "
+            f"{_back(five_six['towelsim_paired_by_pile']).points()} (paired by pile); paper "
+            f"{_back(five_six['paper_unpaired']).points()}"
+        )
+    return lines
+
+
 def _back(d: dict) -> Interval:
     nan = float("nan")
     return Interval(*(nan if d[k] is None else d[k] for k in ("estimate", "low", "high")))
