@@ -270,3 +270,19 @@ def test_the_gallery_sheet_is_kept_when_its_pictures_are_gone(tmp_path):
     assert figures.gallery([entry], tmp_path, sheet) == sheet
     assert sheet.read_bytes() == before
     assert figures.gallery([], tmp_path, sheet) is None  # no grasp kept at all: no sheet
+
+
+def test_progress_outside_a_terminal_is_one_plain_line_per_experiment():
+    import io
+
+    specs = [_spec(1), _spec(2)]
+    stream = io.StringIO()  # a log file: not a terminal
+    progress = campaign.Progress(specs, dict.fromkeys((s.key for s in specs), 0), stream=stream)
+    result = ExperimentResult(specs[0], [_row(specs[0], 0), _row(specs[0], 1)])
+    for record in result.records:
+        progress.on_try((specs[0].key, record))
+    progress.experiment_done(specs[0], result)
+    progress.close()
+    text = stream.getvalue()
+    assert "\r" not in text and text.count("\n") == 1
+    assert text.startswith("[1/2 experiments") and f"{specs[0].key}: 2 tries" in text

@@ -274,11 +274,24 @@ def report_meta(finished: int, total: int, stopped_by: str | None = None) -> dic
 
 
 class Progress:
-    """One tqdm bar per arm: tries done (of an estimate), success rate, ETA."""
+    """One tqdm bar per arm (tries done of an estimate, success rate, ETA) on a terminal;
+    elsewhere (a log file, CI, a batch job) one plain line per finished experiment, since
+    bars written to a file are hundreds of carriage-return lines."""
 
-    def __init__(self, specs: list[ExperimentSpec], done: dict[str, int], enabled: bool = True):
+    def __init__(
+        self,
+        specs: list[ExperimentSpec],
+        done: dict[str, int],
+        enabled: bool = True,
+        stream=None,
+    ):
         from tqdm.auto import tqdm
 
+        self.stream = stream if stream is not None else sys.stderr
+        self.plain = enabled and not _is_terminal(self.stream)
+        self.started = time.perf_counter()
+        if self.plain:
+            enabled = False
         self.specs = {s.key: s for s in specs}
         self.tries = dict(done)
         self.finished: set[str] = set()
@@ -295,6 +308,7 @@ class Progress:
                 position=position,
                 disable=not enabled,
                 dynamic_ncols=True,
+                file=self.stream,
             )
             for position, arm in enumerate(arms)
         }
@@ -330,10 +344,37 @@ class Progress:
         bar = self.bars[spec.arm]
         bar.total = self._total(spec.arm)
         bar.refresh()
+        if self.plain:
+            self._line(spec, outcome)
+
+    def _line(self, spec: ExperimentSpec, outcome) -> None:
+        """The plain progress line of a finished (or failed) experiment."""
+        arm = spec.arm
+        done = len(self.finished)
+        what = (
+            f"{len(outcome.records)} tries, {sum(r['gn'] == 1 for r in outcome.records)} GN = 1"
+            if isinstance(outcome, ExperimentResult)
+            else f"failed: {outcome}"
+        )
+        rate = self.success[arm] / self.count[arm] if self.count[arm] else 0.0
+        minutes = (time.perf_counter() - self.started) / 60
+        print(
+            f"[{done}/{len(self.specs)} experiments, {minutes:.1f} min] {spec.key}: {what}; "
+            f"{arm} so far {self.success[arm]}/{self.count[arm]} = {rate:.0%}",
+            file=self.stream,
+            flush=True,
+        )
 
     def close(self) -> None:
         for bar in self.bars.values():
             bar.close()
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
 
 
 def _expected_tries(spec: ExperimentSpec) -> int:
