@@ -183,3 +183,24 @@ def test_settled_pile_sleeps_only_with_a_sleep_tolerance(tmp_path):
     plain = make_pile(dataclasses.replace(cfg, physics=SceneConfig().physics))
     plain.step(30)
     assert (plain.data.tree_asleep >= 0).sum() == 0
+
+
+def test_mujoco_warnings_go_to_logging_and_write_no_file(tmp_path, monkeypatch, caplog):
+    """MuJoCo's default handler appends to MUJOCO_LOG.TXT in the working directory;
+    towelsim routes its warnings to the ``towelsim.mujoco`` logger instead."""
+    import logging
+
+    import towelsim.sim.scene  # noqa: F401  (installs the handler)
+    from towelsim.sim import mujoco_log
+
+    assert mujoco.get_mju_user_warning() is not None
+    monkeypatch.chdir(tmp_path)
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>"
+    )
+    data = mujoco.MjData(model)
+    data.qpos[0] = float("nan")
+    with caplog.at_level(logging.WARNING, logger=mujoco_log.LOGGER.name):
+        mujoco.mj_step(model, data)
+    assert any("QPOS" in r.getMessage() for r in caplog.records)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -30,11 +30,14 @@ from towelsim.assets import asset_path
 from towelsim.errors import ConfigError
 from towelsim.sim.crumple import CrumpleConfig, crumple, yaw_rotation
 from towelsim.sim.layouts import Layout, get_layout
+from towelsim.sim.mujoco_log import route_warnings
 from towelsim.sim.stability import StabilityMonitor
 from towelsim.sim.towels import TowelKind, get_towel_kind
 
 if TYPE_CHECKING:
     from towelsim.robot.arm import RobotConfig
+
+route_warnings()  # MuJoCo's warnings to logging, not to MUJOCO_LOG.TXT
 
 #: Version of the files written by TowelScene.save (2: with the sleep flag; 3: a robot
 #: scene holds the pinch model's bindings, whose switches are part of the state).
