@@ -48,9 +48,13 @@ def pin_one_core() -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     core = min(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {core})
+    import warnings
+
     import numba
 
-    numba.set_num_threads(1)
+    with warnings.catch_warnings():  # an older system TBB is tried, refused, and said so:
+        warnings.filterwarnings("ignore", "The TBB threading layer requires")  # serial here
+        numba.set_num_threads(1)
     return core
 
 

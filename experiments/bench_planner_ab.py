@@ -25,8 +25,10 @@ import importlib.util, os, sys
 import numpy as np
 root = sys.argv[1]
 os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-import numba
-numba.set_num_threads(1)
+import numba, warnings
+with warnings.catch_warnings():  # an older system TBB is tried and refused with a warning
+    warnings.filterwarnings("ignore", "The TBB threading layer requires")
+    numba.set_num_threads(1)
 import towelsim
 pkg = os.path.join(root, "planners")
 spec = importlib.util.spec_from_file_location(

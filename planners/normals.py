@@ -53,8 +53,9 @@ def estimate_normals(
 
 def open3d_normals(points: np.ndarray, num_neighbors: int) -> np.ndarray:
     """Unoriented normals from Open3D's ``estimate_normals`` (imported lazily)."""
-    import open3d as o3d
+    from .io import open3d
 
+    o3d = open3d()
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(num_neighbors))
     return np.asarray(cloud.normals).copy()

@@ -59,3 +59,18 @@ def test_an_interval_without_bounds_is_a_dot_and_without_estimate_nothing():
     figures._interval(ax, 2.0, _interval(None, None, None), "k")
     ((x, y),) = ax.calls
     np.testing.assert_allclose((x, y), ([0.25], [1.0]))
+
+
+def test_the_gallery_shows_every_table_before_any_twice():
+    from towelsim.reporting.figures import _spread
+
+    entries = [
+        {"outcome": outcome, "group": f"table_{t}", "n": k}
+        for t in range(1, 7)
+        for k in range(3)
+        for outcome in ("failure",)
+    ]
+    chosen = _spread(entries, "failure", 6)
+    assert [e["group"] for e in chosen] == [f"table_{t}" for t in range(1, 7)]
+    assert [e["group"] for e in _spread(entries, "failure", 8)][6:] == ["table_1", "table_2"]
+    assert _spread(entries, "success", 3) == []

@@ -50,13 +50,16 @@ def test_plan_reports_no_grasp_and_errors(tmp_path, capsys):
 
 def test_bench_planner_on_a_cloud(ridge_ply, capsys, monkeypatch):
     import os
+    import warnings
 
     import numba
 
     from towelsim.cli import main
 
     monkeypatch.setenv("OMP_NUM_THREADS", "1")  # restored afterwards
-    cores, threads = os.sched_getaffinity(0), numba.get_num_threads()
+    with warnings.catch_warnings():  # numba tries an older system TBB first and says so
+        warnings.filterwarnings("ignore", "The TBB threading layer requires")
+        cores, threads = os.sched_getaffinity(0), numba.get_num_threads()
     try:
         assert main(["bench", "planner", "--cloud", str(ridge_ply), "--repeats", "2"]) == 0
     finally:
@@ -129,3 +132,14 @@ def test_the_help_shows_the_defaults(capsys):
     text = capsys.readouterr().out
     for snippet in ("(default: table)", "(default: 3)", "(default: convex_wrinkle)"):
         assert snippet in text
+
+
+def test_json_output_is_clean_of_open3d_warnings(tmp_path, capfd):
+    """Open3D's C++ log writes to standard output; with --json nothing but JSON may."""
+    from towelsim.cli import main
+
+    bad = tmp_path / "bad.ply"
+    bad.write_text("ply\nformat ascii 1.0\nelement vertex 3\nend_header\nnot numbers\n")
+    assert main(["plan", str(bad), "--json"]) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and "no points" in err

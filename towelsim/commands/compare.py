@@ -128,7 +128,7 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
     if any(r["tries"] for r in data["planners"]):
         data["figure"] = figures.comparison(data, out / "compare.png").name
     entries = [  # in the order of the specs: pile 1 of every planner first
-        {**g, "label": f"{s.planner}, pile {s.experiment}"}
+        {**g, "label": f"{s.planner}, pile {s.experiment}", "group": s.planner}
         for s in specs
         if s.key in outcome.results
         for g in outcome.results[s.key].gallery

@@ -105,7 +105,8 @@ def _rates(ax, rows, colour: str, name: str, offset: float) -> None:
 
 
 def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3) -> Path | None:
-    """Up to ``per_outcome`` successes and failures, each as cloud + image panels.
+    """Up to ``per_outcome`` successes and failures, each as cloud + image panels, spread
+    over the entries' groups (``entry["group"]``: the table or the planner).
 
     Entries whose pictures are gone are left out; if that leaves none and ``path`` exists,
     it is kept as it is: a packed run (``towelsim.runs.runfiles``) keeps the sheet, not the
@@ -114,8 +115,7 @@ def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3
     if entries and not present and Path(path).exists():
         return Path(path)
     entries = present
-    chosen = [e for e in entries if e["outcome"] == "success"][:per_outcome]
-    chosen += [e for e in entries if e["outcome"] == "failure"][:per_outcome]
+    chosen = _spread(entries, "success", per_outcome) + _spread(entries, "failure", per_outcome)
     if not chosen:
         return None
     plt = _pyplot()
@@ -126,6 +126,22 @@ def gallery(entries: list[dict], run_dir: Path, path: Path, per_outcome: int = 3
             ax.axis("off")
         row[0].set_title(_caption(entry), fontsize=9, loc="left")
     return _save(plt, fig, path)
+
+
+def _spread(entries: list[dict], outcome: str, count: int) -> list[dict]:
+    """Up to ``count`` entries of ``outcome``, taken in turn from each ``group`` (a table,
+    a planner) in the order the groups first appear, so that every group is shown before
+    any shows twice; entries without a group form one."""
+    groups: dict = {}
+    for e in entries:
+        if e["outcome"] == outcome:
+            groups.setdefault(e.get("group"), []).append(e)
+    chosen, queues = [], [list(v) for v in groups.values()]
+    while len(chosen) < count and any(queues):
+        for queue in queues:
+            if queue and len(chosen) < count:
+                chosen.append(queue.pop(0))
+    return chosen
 
 
 def _has_pictures(entry: dict, run_dir: Path) -> bool:

@@ -249,12 +249,13 @@ def write_figures(results, papers: dict, arms: dict[str, int], run_dir: Path) ->
         ).name,
     ]
     entries = [
-        {**g, "label": f"Table {arms[r.spec.arm]} exp. {r.spec.experiment}"}
+        {**g, "label": f"Table {arms[r.spec.arm]} exp. {r.spec.experiment}", "group": r.spec.arm}
         for r in results.values()
         if r.spec.arm in arms
         for g in r.gallery
     ]
-    path = figures.gallery(entries, run_dir, run_dir / "gallery.png")
+    per_outcome = max(3, len({e["group"] for e in entries}))  # every table shown
+    path = figures.gallery(entries, run_dir, run_dir / "gallery.png", per_outcome)
     if path is not None:
         written.append(path.name)
     return written
