@@ -362,3 +362,22 @@ def test_wall_clock_timings_are_opt_in():
     _, _, _, _, info = env.step(CORNER)
     assert "timings" in info and "wall_s" in info["record"]
     env.close()
+
+
+def test_the_dm_env_adapter_speaks_dm_env():
+    """dm_control / Acme users: the same task as a ``dm_env.Environment``."""
+    import dm_env
+    from towelsim.envs.dm_env_adapter import TowelPickDmEnv
+
+    env = TowelPickDmEnv(seed=3, max_tries=1, observe_roi_mask=True, **CHEAP)
+    first = env.reset()
+    assert first.first() and first.reward is None
+    for key, spec in env.observation_spec().items():
+        spec.validate(first.observation[key])
+    env.action_spec().validate(CORNER)
+    last = env.step(CORNER)  # outside the ROI: scored without physics, and max_tries=1
+    assert last.last() and last.step_type == dm_env.StepType.LAST
+    assert last.reward == 0.0 and last.discount == 1.0  # truncated, not terminated
+    assert env.last_info["failure"] == "no_grasp"
+    assert env.step(CORNER).first()  # a step after the end starts a new episode
+    env.close()

@@ -88,9 +88,13 @@ def test_scene_command_uses_the_chosen_physics_preset(tmp_path):
     for preset in ("reference", "fast"):
         out = tmp_path / preset
         args = ["scene", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
-        assert main([*args, "--physics", preset, "--out", str(out), "--quiet"]) == 0
-        recorded = json.loads((out / "scene.json").read_text())["config"]["physics"]
-        assert recorded["tolerance"] == get_preset(preset).physics.tolerance
+        assert (
+            main([*args, "--physics", preset, "--out", str(out), "--quiet", "--meshes", "ply"]) == 0
+        )
+        record = json.loads((out / "scene.json").read_text())
+        assert record["config"]["physics"]["tolerance"] == get_preset(preset).physics.tolerance
+        assert record["files"]["meshes"] == {"0": "meshes/towel_00.ply"}
+        assert (out / "meshes" / "towel_00.ply").stat().st_size > 0
 
 
 @pytest.fixture

@@ -204,3 +204,27 @@ def test_mujoco_warnings_go_to_logging_and_write_no_file(tmp_path, monkeypatch, 
         mujoco.mj_step(model, data)
     assert any("QPOS" in r.getMessage() for r in caplog.records)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize("fmt", ["obj", "ply", "glb"])
+def test_the_towels_export_as_meshes_with_their_ids(tmp_path, fmt):
+    """Ground truth for perception: each towel's triangles where they lie, one file each."""
+    import trimesh
+
+    from towelsim.sim.meshes import export_meshes, towel_meshes
+
+    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=0))
+    for i in range(2):
+        scene.place(
+            i,
+            scene.towels[i].rest
+            + np.array([0.0, 0.0, 0.76 - scene.towels[i].rest[:, 2].mean() + 0.01 * i]),
+        )
+    meshes = towel_meshes(scene)
+    assert sorted(meshes) == [0, 1] and meshes[0].metadata["towel_id"] == 0
+    np.testing.assert_array_equal(meshes[1].vertices, scene.vertices(1))
+    written = export_meshes(scene, tmp_path, fmt)
+    assert written == {0: f"towel_00.{fmt}", 1: f"towel_01.{fmt}"}
+    back = trimesh.load(tmp_path / written[1], force="mesh", process=False)
+    assert len(back.faces) == len(scene.triangles(1))
+    np.testing.assert_allclose(back.bounds, meshes[1].bounds, atol=1e-6)

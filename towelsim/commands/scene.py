@@ -3,7 +3,8 @@
 Writes into ``--out``: ``rgb.png``, ``depth.png`` (colour-mapped), ``depth.npy`` (metres,
 float32, 0 = invalid), ``cloud.ply`` (camera frame) and ``cloud_roi.ply``,
 ``segmentation.png`` (towel id per pixel) with a colour preview, and ``scene.json``
-(seed, parameters, settle record, camera, MuJoCo version).
+(seed, parameters, settle record, camera, MuJoCo version). With ``--meshes FORMAT`` each
+towel's mesh too (``meshes/towel_<id>.<format>``, trimesh; ``towelsim.sim.meshes``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=presets.names(),
         default=presets.DEFAULT_PRESET,
         help=f"physics preset of the drop and settle (default {presets.DEFAULT_PRESET})",
+    )
+    parser.add_argument(
+        "--meshes",
+        choices=("obj", "ply", "glb"),
+        default=None,
+        help="also write each towel's mesh (world frame, metres) to meshes/towel_<id>.<format>",
     )
     parser.add_argument("--out", type=Path, default=Path("out/scene"))
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -80,6 +87,11 @@ def run(args: argparse.Namespace) -> int:
     )
     roi = frame.roi_cloud(scene.layout.roi)
     files = write_frame(args.out, frame, roi)
+    if args.meshes:
+        from towelsim.sim.meshes import export_meshes
+
+        meshes = export_meshes(scene, args.out / "meshes", args.meshes)
+        files["meshes"] = {str(i): f"meshes/{name}" for i, name in meshes.items()}
     record = {
         "seed": cfg.seed,
         "config": dataclasses.asdict(cfg),

@@ -168,11 +168,7 @@ class Pinch:
 
     def _triangles(self, towel: int) -> tuple[np.ndarray, np.ndarray]:
         """(ntri, 3) vertex indices local to the towel and (ntri, 3, 3) world positions."""
-        m = self.scene.model
-        t = self.scene.towels[towel]
-        f = t.flex_id
-        adr, num = m.flex_elemdataadr[f], m.flex_elemnum[f]
-        tri = m.flex_elem[adr : adr + 3 * num].reshape(-1, 3)
+        tri = self.scene.triangles(towel)
         return tri, self.scene.vertices(towel)[tri]
 
     # -- the pads' own friction ----------------------------------------------------------

@@ -289,6 +289,14 @@ class TowelScene:
             edges=edges.copy(),
         )
 
+    def triangles(self, i: int) -> np.ndarray:
+        """(ntri, 3) vertex indices of towel ``i``'s cloth triangles (rows of
+        :meth:`vertices`)."""
+        m = self.model
+        f = self.towels[i].flex_id
+        adr, num = m.flex_elemdataadr[f], m.flex_elemnum[f]
+        return m.flex_elem[adr : adr + 3 * num].reshape(-1, 3).copy()
+
     def vertices(self, i: int) -> np.ndarray:
         """World positions (nvert, 3) of towel ``i``'s vertices (a copy)."""
         return self.data.flexvert_xpos[self.towels[i].vert].copy()
