@@ -22,9 +22,23 @@ if [ -n "$missing" ]; then
   if command -v apt-get >/dev/null 2>&1; then
     sudo=""
     [ "$(id -u)" -ne 0 ] && sudo="sudo"
-    echo "installing system packages:$missing"
+    # A missing Mesa package is pinned to the version of the Mesa already installed, so
+    # that installing it does not upgrade the Mesa packages that are there (their
+    # versions must match); without an installed Mesa, or if that version is gone from the
+    # archive, it is installed unpinned.
+    mesa=$(dpkg-query -W -f='${Version}\n' libgl1-mesa-dri libegl-mesa0 libglx-mesa0 2>/dev/null \
+           | grep -m 1 . || true)
+    wanted=""
+    for p in $missing; do
+      case "$p" in
+        libegl-mesa0|libgl1-mesa-dri|libosmesa6) [ -n "$mesa" ] && p="$p=$mesa" ;;
+      esac
+      wanted="$wanted $p"
+    done
+    echo "installing system packages:$wanted"
     $sudo apt-get update -q
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q $missing
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-upgrade $wanted \
+      || DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-upgrade $missing
   else
     echo "warning: please install the equivalents of:$missing" >&2
   fi
