@@ -31,7 +31,7 @@ if [ -n "$missing" ]; then
     wanted=""
     for p in $missing; do
       case "$p" in
-        libegl-mesa0|libgl1-mesa-dri|libosmesa6) [ -n "$mesa" ] && p="$p=$mesa" ;;
+        libegl-mesa0|libgl1-mesa-dri|libosmesa6) if [ -n "$mesa" ]; then p="$p=$mesa"; fi ;;
       esac
       wanted="$wanted $p"
     done
