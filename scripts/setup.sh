@@ -6,7 +6,8 @@
 #   ./scripts/setup.sh --test   # to run the tests
 #
 # System packages: libusb-1.0-0 (Open3D links against it), libegl1 + libegl-mesa0 +
-# libgl1-mesa-dri (headless EGL rendering, MUJOCO_GL=egl), libosmesa6 (MUJOCO_GL=osmesa).
+# libgl1-mesa-dri (headless EGL rendering, MUJOCO_GL=egl), libosmesa6 (MUJOCO_GL=osmesa);
+# with --test also xvfb (a virtual display for the viewer's test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,6 +15,8 @@ extra=""
 [ "${1:-}" = "--test" ] && extra="[test]"
 
 packages="libusb-1.0-0 libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libosmesa6"
+# the tests run MuJoCo's viewer (towelsim view) on a virtual display
+[ -n "$extra" ] && packages="$packages xvfb"
 missing=""
 for p in $packages; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("towelsim.commands.reproduce", "reproduce the paper's Tables 1-6 (resumable)"),
     "compare": ("towelsim.commands.compare", "paired comparison of planners, Table 5/6 protocol"),
     "pack": ("towelsim.commands.pack", "gzip a finished run's try log and results to commit it"),
+    "view": ("towelsim.commands.view", "MuJoCo's viewer on a pile, and on pick tries as they run"),
 }
 
 #: ``towelsim bench NAME`` -> (module, one-line help)
