@@ -18,6 +18,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import sys
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -646,10 +647,10 @@ def _progress(enabled: bool, **kwargs):
     from tqdm.auto import tqdm
 
     if kwargs.get("unit") == "sim s":
-        kwargs["bar_format"] = (
-            "{desc}: {n:.2f}/{total:.0f} sim s |{bar}| [{elapsed}<{remaining}{postfix}]"
-        )
-    return tqdm(disable=not enabled, leave=False, **kwargs)
+        # simulated time against its cap: a pile at rest ends long before it, so no ETA
+        # (it would count down to the cap); elapsed wall time only
+        kwargs["bar_format"] = "{desc}: {n:.2f} sim s (at most {total:.0f}) [{elapsed}{postfix}]"
+    return tqdm(disable=not enabled or not sys.stderr.isatty(), leave=False, **kwargs)
 
 
 def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
