@@ -3,6 +3,7 @@ pick`` and ``bench physics`` on one-towel piles."""
 
 from __future__ import annotations
 
+import argparse
 import json
 
 import pytest
@@ -64,6 +65,17 @@ def test_pick_writes_one_json_line_per_try(tmp_path):
     summary = json.loads((out / "pick.json").read_text())
     assert summary["tries"] == len(lines)
     assert summary["physics"] == "fast"  # the default preset, as in every other command
+    # every file the help and the module's docstring promise is there
+    import re
+
+    import towelsim.commands.pick as pick
+
+    parser = argparse.ArgumentParser()
+    pick.add_arguments(parser)
+    promised = set(re.findall(r"[\w]+\.(?:jsonl|json|gif|png)", parser.format_help()))
+    promised |= set(re.findall(r"``DIR/([\w.]+)``", pick.__doc__))
+    assert promised >= {"tries.jsonl", "pick.json", "tries.gif", "tries_strip.png"}
+    assert sorted(f for f in promised if not (out / f).exists()) == []
 
 
 def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):
