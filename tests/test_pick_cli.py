@@ -165,3 +165,25 @@ def test_towelsim_version(capsys):
         stop.value.code == 0
         and capsys.readouterr().out.strip() == f"towelsim {towelsim.__version__}"
     )
+
+
+def test_every_option_of_every_command_says_what_it_is():
+    """``--help`` describes every option (and shows its default, see the formatter)."""
+    import importlib
+
+    from towelsim.cli import BENCHES, COMMANDS, _describe
+
+    commands = {**COMMANDS, **{f"bench {k}": v for k, v in BENCHES.items()}}
+    undescribed = {}
+    for name, (module, _) in commands.items():
+        parser = argparse.ArgumentParser()
+        importlib.import_module(module).add_arguments(parser)
+        _describe(parser)
+        missing = [
+            a.dest
+            for a in parser._actions
+            if not a.help and not isinstance(a, argparse._HelpAction)
+        ]
+        if missing:
+            undescribed[name] = missing
+    assert undescribed == {}

@@ -39,6 +39,36 @@ BENCHES: dict[str, tuple[str, str]] = {
 }
 
 
+#: the help text of options that many commands share, for those that give none
+SHARED_HELP: dict[str, str] = {
+    "scene": "where the pile lies",
+    "towel": "towel kind",
+    "towels": "towels in the pile",
+    "seed": "seed of the piles (and of everything else random)",
+    "out": "output folder",
+    "workers": "experiments run at once (processes)",
+    "executor": "how experiments run in parallel: local processes or a Ray cluster",
+    "physics": "physics preset (towelsim.sim.presets)",
+    "planner": "grasp planner (towelsim.planners.names())",
+    "quiet": "no progress output",
+    "tries": "pick tries",
+    "tries_per_pile": "tries on each pile before a new one (refilled when it empties)",
+    "normals": "how the convex-wrinkle planner estimates normals",
+    "run_dirs": "run folders (made by towelsim reproduce or compare)",
+    "fast": "the preset measured",
+    "reference": "the preset it is measured against",
+    "piles": "seeded piles",
+    "lever": "a physics lever applied to the fast preset (bench agreement --help lists them)",
+}
+
+
+def _describe(parser: argparse.ArgumentParser) -> None:
+    """Give every option without a help text the shared one of its name."""
+    for action in parser._actions:
+        if not action.help and action.dest in SHARED_HELP:
+            action.help = SHARED_HELP[action.dest]
+
+
 class _Help(argparse.HelpFormatter):
     """Help that shows every option's default, unless its text already names it."""
 
@@ -68,6 +98,7 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
         p.set_defaults(_module=module)
         if argv[:1] == [name]:
             importlib.import_module(module).add_arguments(p)
+            _describe(p)
     bench = sub.add_parser("bench", help="benchmarks that print figures for BENCHMARKS.md")
     bench_sub = bench.add_subparsers(dest="bench", required=True)
     for name, (module, help_) in BENCHES.items():
@@ -75,6 +106,7 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
         p.set_defaults(_module=module)
         if argv[:2] == ["bench", name]:
             importlib.import_module(module).add_arguments(p)
+            _describe(p)
     return parser
 
 
