@@ -3,15 +3,17 @@
 :func:`run_campaign` is what ``towelsim reproduce`` and ``towelsim compare`` share:
 
 1. the run directory's ``run.json`` records the run's *identity* (every experiment spec:
-   seeds, pile sizes, tries, planners, physics preset). Restarting with the same arguments
-   resumes; arguments that would give other experiments are refused with a
+   seeds, pile sizes, tries, planners, physics preset; and the whole resolved settings of
+   their stacks, ``towelsim.runs.stack.StackSpec.tree``). Restarting with the same arguments
+   resumes; arguments, or code, that would give other experiments are refused with a
    :class:`~towelsim.errors.ConfigError` (use another directory). How the work is spread
    (``--workers``, ``--executor``) is not part of the identity: it does not change results.
 2. a packed run is made plain again (``towelsim.runs.runfiles.unpack_run``), the try log is
    repaired (``towelsim.runs.checkpoint.repair_log``), finished experiments are read back, the
    others run (or resume) through ``towelsim.runs.executors``; piles that several experiments
    start from are built once (``towelsim.runs.piles``);
-3. one progress bar per arm shows tries done, the running success rate and an ETA.
+3. on a terminal, one progress bar per arm shows tries done, the running success rate and
+   an ETA; elsewhere one plain line per finished experiment is printed.
 """
 
 from __future__ import annotations
