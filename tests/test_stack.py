@@ -173,3 +173,28 @@ def test_a_state_saved_before_the_arm_setting_keeps_its_signature():
     assert "arm=" not in _config_text(SceneConfig())
     assert _config_text(SceneConfig()) == repr(SceneConfig()).replace(", arm=None)", ")")
     assert "arm=RobotConfig" in _config_text(SceneConfig(arm=robot_config("basket")))
+
+
+def test_build_runs_a_planner_object_of_the_users():
+    """A planner need not be registered to be run: ``build(spec, planner=obj)``."""
+    from towelsim.planners.base import NoGrasp
+
+    from towelsim.runs.stack import build
+
+    class Nothing:
+        name = "nothing"
+
+        def plan(self, cloud, camera):
+            return NoGrasp("never grasps", self.name, code="test")
+
+    spec = StackSpec.from_preset(**{**PILE, "num_towels": 1})  # no planner named
+    from towelsim.sim.scene import TowelScene
+
+    stack = build(spec, scene=TowelScene(spec.scene), planner=Nothing())
+    record = stack.runner.one_try(0)
+    stack.close()
+    assert (record.planner, record.failure, record.no_grasp_reason) == (
+        "nothing",
+        "no_grasp",
+        "never grasps",
+    )

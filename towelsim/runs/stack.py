@@ -179,6 +179,7 @@ def build(
     scene=None,
     rng: np.random.Generator | None = None,
     progress: bool = False,
+    planner=None,
 ) -> Stack:
     """Build the stack of ``spec``.
 
@@ -188,6 +189,10 @@ def build(
             a checkpoint loaded); ``None`` drops and settles the pile (``make_pile``).
         rng: the camera-noise generator (default: seeded from the pile seed).
         progress: show the pile's drop and settle progress.
+        planner: a planner object (``plan(cloud, camera) -> Grasp | NoGrasp``) to run
+            instead of ``spec.planner``'s registered one; ``spec.planner`` then only names
+            it in the records (a planner not registered is not part of a run's recorded
+            settings: register it, ``towelsim.planners.register``, for runs that resume).
     """
     from towelsim.robot.grasp import Picker
     from towelsim.runs.trial import TrialRunner
@@ -200,16 +205,18 @@ def build(
         raise ConfigError("build(): the scene given was built from another SceneConfig")
     picker = Picker(scene, spec.pick)
     runner = None
-    if spec.planner is not None:
+    if planner is not None or spec.planner is not None:
         from towelsim import planners
 
+        if planner is None:
+            planner = planners.get(spec.planner, **spec.planner_overrides)
         runner = TrialRunner(
             scene,
-            spec.planner,
+            spec.planner or getattr(planner, "name", type(planner).__name__),
             camera=spec.sensor,
             rng=rng,
             picker=picker,
             replan=spec.replan,
-            planner=planners.get(spec.planner, **spec.planner_overrides),
+            planner=planner,
         )
     return Stack(spec, scene, picker, runner)
