@@ -56,6 +56,8 @@ DH_D1, DH_A2, DH_A3, DH_D4, DH_D5, DH_D6 = 0.1625, -0.425, -0.3922, 0.1333, 0.09
 TOOL_LENGTH = 0.152
 #: Pad length along the approach axis, upward from the TCP (m).
 PAD_LENGTH = 0.040
+#: Half the pads' width, across the closing axis and the approach (m).
+PAD_HALF_WIDTH = 0.010
 #: Largest opening between the pads (m): the gripper asset's stroke.
 MAX_OPENING = gripper_stroke()
 #: How far past closed the gripper servo may be commanded (m): commanded there, the

@@ -156,6 +156,18 @@ class PickResult:
         return d
 
 
+def tcp_target(position, approach, cfg: PickConfig, support_height: float) -> np.ndarray:
+    """Where the pad tips go for a grasp at ``position``: ``cfg.depth`` past it along
+    ``approach``, but stopping ``cfg.support_clearance`` above the support."""
+    a = _unit(approach)
+    p = np.asarray(position, dtype=float)
+    floor = support_height + cfg.support_clearance
+    depth = cfg.depth
+    if a[2] < 0:  # moving down: stop the pad tips ``support_clearance`` above the support
+        depth = min(depth, max(0.0, (p[2] - floor) / -a[2]))
+    return p + depth * a
+
+
 class Picker:
     """Runs grasps in a :class:`~towelsim.sim.scene.TowelScene` built with ``robot=True``."""
 
@@ -249,13 +261,7 @@ class Picker:
     # -- planning ----------------------------------------------------------------------------
     def _tcp_target(self, position, approach) -> np.ndarray:
         """``depth`` past the grasp point, but never into the support surface."""
-        a = _unit(approach)
-        p = np.asarray(position, dtype=float)
-        floor = self.scene.layout.support_height + self.cfg.support_clearance
-        depth = self.cfg.depth
-        if a[2] < 0:  # moving down: stop the pad tips ``support_clearance`` above the support
-            depth = min(depth, max(0.0, (p[2] - floor) / -a[2]))
-        return p + depth * a
+        return tcp_target(position, approach, self.cfg, self.scene.layout.support_height)
 
     def _plan(self, target: TcpPose) -> tuple[dict | None, str]:
         """Joint paths of the pre-grasp, the descent and the lift, or why there are none.
