@@ -11,8 +11,13 @@ pads' inner faces, above their tips) says which towels lie between them. One tow
 This is the label of the undisturbed pile: the pads are not simulated pressing into it.
 The close study (``experiments/close_study.py``) measured that in the simulation the
 cloth goes down with the pad tips during the descent, so a label of the undisturbed pile
-is an upper bound of what the pinch model catches; how far the two agree is measured on
-the same piles (first tries), not assumed.
+is an upper bound of what the pinch model catches. Measured on the close study's five
+5-towel ``coarse`` table piles, first grasp of both planners (10 grasps): this label says
+``double`` for all 10 (the tips end 10 mm into the pile, and the top 10 mm of a pile of
+2.5 mm towels holds several of them), while the tries caught cloth once (one GN = 1, nine
+empty grasps). A label that predicts the pinch model's outcome has to model the pile's
+give under the descending pads (a simulated descent, then this test as the close begins:
+2 of 30 in the close study), not the pile as it lies.
 """
 
 from __future__ import annotations
