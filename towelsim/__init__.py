@@ -1,8 +1,9 @@
 """towelsim: picking towels from a pile, in MuJoCo.
 
 A simulation benchmark and Gymnasium environment reproducing *Picking Towels in Point
-Clouds* (Wang et al., Sensors 2019). Importing this package has no side effects: it sets no
-environment variable, compiles nothing and downloads nothing.
+Clouds* (Wang et al., Sensors 2019). Importing this package registers the Gymnasium ids and
+the old flat module paths (``towelsim._moved``) and does nothing else: it sets no
+environment variable, imports no MuJoCo, compiles nothing and downloads nothing.
 """
 
 from __future__ import annotations
