@@ -1,5 +1,6 @@
 """MJCF assets (Menagerie layout), shipped as package data."""
 
+import functools
 from importlib import resources
 
 
@@ -8,10 +9,11 @@ def asset_path(*parts: str):
     return resources.files("towelsim.assets").joinpath(*parts)
 
 
+@functools.cache
 def gripper_stroke(asset: str = "gripper") -> float:
     """The largest opening between the pads (m) of a gripper asset: the upper end of its
     ``gripper`` actuator's ``ctrlrange``, read from the XML (no MuJoCo), so that the
-    stroke is written once, in the model."""
+    stroke is written once, in the model. Read once per process (cached)."""
     import xml.etree.ElementTree as ET
 
     root = ET.fromstring(asset_path(asset, f"{asset}.xml").read_text())

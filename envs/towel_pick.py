@@ -289,8 +289,9 @@ class TowelPickEnv(gym.Env):
     def _new_pile(self, pile_seed: int) -> None:
         self._close_scene()
         for attempt in range(PILE_ATTEMPTS):
+            spec = self.stack_spec(pile_seed + attempt)
             try:
-                self.scene = self.piles.get(self.scene_config(pile_seed + attempt))
+                self.scene = self.piles.get(spec.scene)
                 break
             except SimulationUnstableError:
                 if attempt == PILE_ATTEMPTS - 1:
@@ -300,7 +301,6 @@ class TowelPickEnv(gym.Env):
         if not self.cfg.info_timings:  # wall times differ between identical runs
             info = {k: v for k, v in info.items() if "wall" not in k}
         self._pile_info = info
-        spec = self.stack_spec(self._pile_seed)
         self._picker = build(spec, scene=self.scene).picker
         self._sensor = D435(self.scene.model, spec.sensor)
         pose = self._sensor.pose(self.scene.data)

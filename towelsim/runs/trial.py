@@ -217,11 +217,6 @@ class TrialRunner:
         #: pictures of the grasp); ``cloud`` is the ROI cloud in the camera frame
         self.on_plan: Callable | None = None
 
-    @property
-    def grasp_model(self) -> str:
-        """The picker's grasp model ("" for a stand-in picker without a ``PickConfig``)."""
-        return getattr(getattr(self.picker, "cfg", None), "grasp_model", "")
-
     def rng_state(self) -> dict:
         """The camera-noise generator's state (JSON-ready)."""
         return self.rng.bit_generator.state
