@@ -161,19 +161,11 @@ def cloth_above_tips(stack, start: float = 0.035, reach: float = 0.135) -> float
 
 def between_pads(stack) -> list[int]:
     """The towels whose triangles the capture test finds between the pads now."""
-    from towelsim.robot.capture import capture
+    from towelsim.robot.graspability import towels_between
 
-    pinch, scene = stack.picker.pinch, stack.scene
+    pinch = stack.picker.pinch
     p, r = pinch.tcp_frame()
-    box = pinch.box().widened(pinch.margin)
-    found = []
-    for i in scene.in_pile:
-        if i in scene.frozen:
-            continue
-        _, world = pinch._triangles(i)
-        if capture((world - p) @ r, box).any():
-            found.append(i)
-    return found
+    return towels_between(stack.scene, p, r, pinch.box().widened(pinch.margin))
 
 
 if __name__ == "__main__":

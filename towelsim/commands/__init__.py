@@ -38,6 +38,50 @@ def add_grasp_model(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_pick_stack(parser: argparse.ArgumentParser) -> None:
+    """The options that choose a pick stack, shared by ``pick`` and ``view`` (the same
+    arguments give the same pile and tries in both): scene, towel, towels, seed, planner,
+    physics preset, grasp model."""
+    from towelsim.planners import registry
+    from towelsim.sim import presets
+    from towelsim.sim.layouts import LAYOUTS
+    from towelsim.sim.towels import TOWEL_KINDS
+
+    parser.add_argument(
+        "--scene", choices=sorted(LAYOUTS), default="table", help="where the pile lies"
+    )
+    parser.add_argument(
+        "--towel", choices=sorted(TOWEL_KINDS), default="square_towel", help="towel kind"
+    )
+    parser.add_argument("--towels", type=positive_int, default=3, help="towels in the pile")
+    parser.add_argument(
+        "--planner", choices=registry.names(), default="convex_wrinkle", help="grasp planner"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the pile")
+    parser.add_argument(
+        "--physics",
+        choices=presets.names(),
+        default=presets.DEFAULT_PRESET,
+        help=f"physics preset (default {presets.DEFAULT_PRESET})",
+    )
+    add_grasp_model(parser)
+
+
+def pick_stack_spec(args: argparse.Namespace):
+    """The ``StackSpec`` of the options of :func:`add_pick_stack`."""
+    from towelsim.runs.stack import StackSpec
+
+    return StackSpec.from_preset(
+        args.physics,
+        scene=args.scene,
+        towel=args.towel,
+        num_towels=args.towels,
+        seed=args.seed,
+        grasp_model=args.grasp_model,
+        planner=args.planner,
+    )
+
+
 def writable_dir(path: Path) -> Path:
     """Create ``path`` if needed and check that files can be written in it, before any
     work starts (a typed ``ConfigError``: one line and exit status 2, not a traceback

@@ -14,39 +14,18 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.commands import add_grasp_model, positive_int
-    from towelsim.planners import registry
-    from towelsim.sim import presets
-    from towelsim.sim.layouts import LAYOUTS
-    from towelsim.sim.towels import TOWEL_KINDS
+    from towelsim.commands import add_pick_stack, positive_int
 
-    parser.add_argument(
-        "--scene", choices=sorted(LAYOUTS), default="table", help="where the pile lies"
-    )
-    parser.add_argument(
-        "--towel", choices=sorted(TOWEL_KINDS), default="square_towel", help="towel kind"
-    )
-    parser.add_argument("--towels", type=positive_int, default=3, help="towels in the pile")
-    parser.add_argument(
-        "--planner", choices=registry.names(), default="convex_wrinkle", help="grasp planner"
-    )
+    add_pick_stack(parser)
     parser.add_argument(
         "--tries",
         type=positive_int,
         default=3,
         help="at most this many tries (fewer if the pile empties)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the pile")
     parser.add_argument(
         "--out", type=Path, default=Path("out/pick"), help="folder for tries.jsonl, pick.json"
     )
-    parser.add_argument(
-        "--physics",
-        choices=presets.names(),
-        default=presets.DEFAULT_PRESET,
-        help=f"physics preset (default {presets.DEFAULT_PRESET})",
-    )
-    add_grasp_model(parser)
     parser.add_argument(
         "--video",
         action="store_true",
@@ -56,9 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.commands import writable_dir
+    from towelsim.commands import pick_stack_spec, writable_dir
     from towelsim.errors import ConfigError
-    from towelsim.runs.stack import StackSpec, build
+    from towelsim.runs.stack import build
     from towelsim.runs.trial import run_tries
 
     if (args.out / "tries.jsonl").exists():
@@ -67,15 +46,7 @@ def run(args: argparse.Namespace) -> int:
             "--out or delete it (pick does not resume: towelsim reproduce and compare do)"
         )
     writable_dir(args.out)
-    spec = StackSpec.from_preset(
-        args.physics,
-        scene=args.scene,
-        towel=args.towel,
-        num_towels=args.towels,
-        seed=args.seed,
-        grasp_model=args.grasp_model,
-        planner=args.planner,
-    )
+    spec = pick_stack_spec(args)
     cfg = spec.scene
     stack = build(spec, progress=not args.quiet)
     scene, runner = stack.scene, stack.runner

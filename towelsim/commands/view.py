@@ -19,28 +19,12 @@ import time
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.commands import add_grasp_model, positive_int
-    from towelsim.planners import registry
-    from towelsim.sim import presets
-    from towelsim.sim.layouts import LAYOUTS
-    from towelsim.sim.towels import TOWEL_KINDS
+    from towelsim.commands import add_pick_stack
 
-    parser.add_argument("--scene", choices=sorted(LAYOUTS), default="table", help="scene")
-    parser.add_argument(
-        "--towel", choices=sorted(TOWEL_KINDS), default="square_towel", help="towel kind"
-    )
-    parser.add_argument("--towels", type=positive_int, default=3, help="towels in the pile")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the pile")
-    parser.add_argument(
-        "--physics", choices=presets.names(), default=presets.DEFAULT_PRESET, help="preset"
-    )
+    add_pick_stack(parser)
     parser.add_argument(
         "--tries", type=int, default=0, help="pick tries to make and show (0: the pile only)"
     )
-    parser.add_argument(
-        "--planner", choices=registry.names(), default="convex_wrinkle", help="grasp planner"
-    )
-    add_grasp_model(parser)
     parser.add_argument(
         "--seconds", type=float, default=None, help="close the viewer after this long (wall)"
     )
@@ -58,19 +42,10 @@ def run(args: argparse.Namespace) -> int:
         )
     import mujoco.viewer
 
-    from towelsim.runs.stack import StackSpec, build
+    from towelsim.commands import pick_stack_spec
+    from towelsim.runs.stack import build
 
-    spec = StackSpec.from_preset(
-        args.physics,
-        scene=args.scene,
-        towel=args.towel,
-        num_towels=args.towels,
-        seed=args.seed,
-        grasp_model=args.grasp_model,
-        planner=args.planner,
-        robot=True,
-    )
-    stack = build(spec)
+    stack = build(pick_stack_spec(args))
     scene = stack.scene
     if args.tries:
         # the D435's offscreen GL context is made before the viewer's (made after it, on

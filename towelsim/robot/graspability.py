@@ -72,10 +72,20 @@ def label_grasp(
     pick = pick or PickConfig()
     tcp = tcp_target(position, approach, pick, scene.layout.support_height)
     rotation = grasp_frame(tcp, approach, closing)
-    box = pad_box(width, scene.kind.radius)
+    return GraspLabel(
+        tuple(towels_between(scene, tcp, rotation, pad_box(width, scene.kind.radius)))
+    )
+
+
+def towels_between(scene, tcp, rotation, box: PinchBox) -> list[int]:
+    """The towels of the pile (frozen ones left out) whose triangles cross ``box``, the
+    space between pads at ``tcp`` with the frame ``rotation`` (the capture test alone:
+    nothing is bound)."""
     towels = []
     for i in sorted(scene.in_pile):
+        if i in scene.frozen:
+            continue
         world = scene.vertices(i)[scene.triangles(i)]
         if capture((world - tcp) @ rotation, box).any():
             towels.append(int(i))
-    return GraspLabel(tuple(towels))
+    return towels
