@@ -118,6 +118,7 @@ def pile_row(pile: dict, args) -> dict:
     from towelsim.envs.pile_cache import PileSource
 
     from towelsim import planners
+    from towelsim.errors import SimulationUnstableError
     from towelsim.sensing.sensor import D435
     from towelsim.sim import pile_stats
 
@@ -126,7 +127,10 @@ def pile_row(pile: dict, args) -> dict:
     )
     source = PileSource(args.cache)
     t0 = time.perf_counter()
-    scene = source.get(cfg)
+    try:
+        scene = source.get(cfg)
+    except SimulationUnstableError as err:  # counted, not measured: the bench goes on
+        return {**pile, "unstable": str(err), "wall_s": None, "picture": None}
     wall = None if source.hits else round(time.perf_counter() - t0, 1)
     camera = D435(scene.model)
     frame = camera.capture(scene.data, np.random.default_rng([pile["seed"], 28]))
@@ -191,12 +195,17 @@ def _deproject(depth: np.ndarray, k) -> np.ndarray:
 
 
 def summarise(rows: list[dict], generators: list[str]) -> dict:
-    """Medians over seeds per generator, scene and size, in the issue's keys."""
+    """Medians over seeds per generator, scene and size, in the issue's keys; a pile that
+    went unstable while it was built is counted (``unstable``) and measured in none."""
     out = {}
     for g in generators:
         cells = {}
         for scene, n in sorted({(r["scene"], r["towels"]) for r in rows if r["generator"] == g}):
-            sub = [r for r in rows if (r["generator"], r["scene"], r["towels"]) == (g, scene, n)]
+            cell = [r for r in rows if (r["generator"], r["scene"], r["towels"]) == (g, scene, n)]
+            sub = [r for r in cell if "unstable" not in r]
+            if not sub:
+                cells[f"{scene}/{n}"] = {"piles": 0, "unstable": len(cell)}
+                continue
             walls = [r["wall_s"] for r in sub if r["wall_s"] is not None]
             cells[f"{scene}/{n}"] = {
                 "visible_towels_median": _median(r["visible_towels"] for r in sub),
@@ -206,6 +215,7 @@ def summarise(rows: list[dict], generators: list[str]) -> dict:
                 "candidates_per_frame": float(np.mean([r["candidates"] for r in sub])),
                 "wall_s_median": _median(walls) if walls else None,
                 "piles": len(sub),
+                "unstable": len(cell) - len(sub),
             }
         out[g] = cells
     return {"default": default_generator(), "generators": out}

@@ -85,3 +85,27 @@ def test_bench_piles_measures_one_small_pile(tmp_path, generator):
         "wall_s_median",
     }
     json.dumps(summary)
+
+
+def test_a_pile_that_goes_unstable_is_counted_and_the_bench_goes_on(tmp_path, monkeypatch):
+    from towelsim.envs.pile_cache import PileSource
+    from towelsim.experiments import bench_piles
+
+    from towelsim.errors import SimulationUnstableError
+
+    def unstable(self, cfg):
+        raise SimulationUnstableError("towel vertices escaped the scene bounds")
+
+    monkeypatch.setattr(PileSource, "get", unstable)
+    parser = argparse.ArgumentParser()
+    bench_piles.add_arguments(parser)
+    args = parser.parse_args(["--out", str(tmp_path)])
+    pile = {"generator": "hang", "scene": "table", "towels": 2, "seed": 3}
+    row = bench_piles.pile_row(pile, args)
+    assert "escaped" in row["unstable"] and row["picture"] is None
+    good = {**pile, "seed": 4, "visible_towels": 2, "top_towel_roi_share": 0.5}
+    good.update(height_per_towel_mm=20.0, folds=3, candidates=2, wall_s=1.0)
+    cell = bench_piles.summarise([row, good], ["hang"])["generators"]["hang"]["table/2"]
+    assert (cell["piles"], cell["unstable"], cell["folds_per_frame"]) == (1, 1, 3.0)
+    alone = bench_piles.summarise([row], ["hang"])["generators"]["hang"]["table/2"]
+    assert alone == {"piles": 0, "unstable": 1}
