@@ -33,6 +33,8 @@ class TowelPickConfig:
         preset: physics preset name (``towelsim.sim.presets``); ``None`` = the default preset.
         grasp_model: how cloth between the pads is held: ``"pinch"`` (the default) or
             ``"contact"`` (``towelsim.robot.grasp``).
+        generator: how the pile's towels are crumpled (``towelsim.sim.presets.GENERATORS``);
+            ``None`` = the preset's.
         resolution: D435 depth mode, one of :data:`SENSOR_RESOLUTIONS` (848 x 480 default).
         decimation: the observed depth is the D435 frame decimated by this factor (median
             of the valid pixels of each block, like librealsense's decimation filter); 1, 2,
@@ -76,6 +78,7 @@ class TowelPickConfig:
     num_towels: int = 5
     preset: str | None = None
     grasp_model: str = "pinch"
+    generator: str | None = None
     resolution: tuple[int, int] = (848, 480)
     decimation: int = 1
     noise: bool = True
@@ -132,6 +135,10 @@ class TowelPickConfig:
             raise ConfigError(
                 f"unknown grasp_model {self.grasp_model!r}; choose from {list(GRASP_MODELS)}"
             )
+        if self.generator is not None:
+            from towelsim.sim.presets import hang_config
+
+            hang_config(self.generator)  # refuses an unknown name
         width, height = self.resolution
         if self.decimation < 1 or width % self.decimation or height % self.decimation:
             raise ConfigError(

@@ -278,6 +278,7 @@ class TowelPickEnv(gym.Env):
             num_towels=c.num_towels,
             seed=pile_seed,
             grasp_model=c.grasp_model,
+            generator=c.generator,
             sensor=sensor_config(c),
             replan=c.replan,
         )

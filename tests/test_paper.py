@@ -10,6 +10,7 @@ from towelsim.experiments import protocols
 from towelsim.errors import ConfigError
 from towelsim.paper.tables import overall, paper_tables
 from towelsim.runs.study import FIXED_TRIES, UNTIL_EMPTY, experiment_seeds
+from towelsim.sim import presets
 
 
 def test_paper_totals_are_the_published_ones():
@@ -71,8 +72,22 @@ def test_compare_specs_pair_piles_across_planners_and_split_tries():
     assert hp == [s.pile_seed for s in table5][:3]
 
 
+def test_the_protocols_name_the_pile_generator_the_preset_or_the_option_chose():
+    """A run's identity says how its piles were made: the preset's generator, or the one
+    asked for, by name in every experiment and in its stack's scene settings."""
+    hung = protocols.ReproduceConfig(tables=(1,), physics="coarse", generator="hang")
+    fast = protocols.compare_specs(protocols.CompareConfig(tries=20, physics="fast"))
+    asked = protocols.CompareConfig(tries=20, physics="coarse", generator="hang")
+    assert {s.generator for s in protocols.table_specs(hung)} == {"hang"}
+    assert {s.generator for s in fast} == {presets.get_preset("fast").generator}
+    assert {s.generator for s in protocols.compare_specs(asked)} == {"hang"}
+    assert protocols.table_specs(hung)[0].stack().scene.hang is not None
+    assert fast[0].stack().scene.hang is None
+
+
 @pytest.mark.parametrize(
-    "change", [{"tables": (7,)}, {"experiments": 0}, {"towels": 0}, {"physics": "nope"}]
+    "change",
+    [{"tables": (7,)}, {"experiments": 0}, {"towels": 0}, {"physics": "nope"}, {"generator": "x"}],
 )
 def test_bad_reproduce_settings_are_config_errors(change):
     with pytest.raises(ConfigError):

@@ -19,7 +19,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.commands import add_grasp_model, add_stop_after
+    from towelsim.commands import add_generator, add_grasp_model, add_stop_after
     from towelsim.runs.executors import EXECUTORS, default_workers
     from towelsim.sim import presets
     from towelsim.sim.layouts import LAYOUTS
@@ -40,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--executor", choices=EXECUTORS, default="process")
     parser.add_argument("--physics", choices=presets.names(), default=presets.DEFAULT_PRESET)
     add_grasp_model(parser)
+    add_generator(parser)
     parser.add_argument("--out", type=Path, default=Path("out/compare"))
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument(
@@ -100,6 +101,7 @@ def config_from_args(args: argparse.Namespace):
         seed=args.seed,
         physics=args.physics,
         grasp_model=args.grasp_model,
+        generator=args.generator,
     )
 
 

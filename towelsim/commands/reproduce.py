@@ -21,7 +21,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.commands import add_grasp_model, add_stop_after
+    from towelsim.commands import add_generator, add_grasp_model, add_stop_after
     from towelsim.runs.executors import EXECUTORS, default_workers
     from towelsim.sim import presets
 
@@ -47,6 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"physics preset (default {presets.DEFAULT_PRESET})",
     )
     add_grasp_model(parser)
+    add_generator(parser)
     parser.add_argument(
         "--out", type=Path, default=Path("out/reproduce"), help="run directory (resumable)"
     )
@@ -99,6 +100,7 @@ def config_from_args(args: argparse.Namespace):
         seed=args.seed,
         physics=args.physics,
         grasp_model=args.grasp_model,
+        generator=args.generator,
         **values,
     )
 

@@ -52,6 +52,8 @@ class ReproduceConfig:
         seed: seed of the whole run; every pile's seeds derive from it.
         physics: physics preset name (``None``: ``presets.DEFAULT_PRESET``).
         grasp_model: how cloth is held, ``pinch`` (the default) or ``contact``.
+        generator: how the towels are crumpled (``towelsim.sim.presets.GENERATORS``;
+            ``None``: the physics preset's).
         gallery: grasp pictures kept per outcome (success, failure) per experiment, in the
             first :data:`GALLERY_EXPERIMENTS` experiments of each table.
     """
@@ -65,6 +67,7 @@ class ReproduceConfig:
     physics: str | None = None
     gallery: int = 1
     grasp_model: str = "pinch"
+    generator: str | None = None
 
     def validate(self) -> None:
         unknown = sorted(set(self.tables) - set(TABLES))
@@ -89,6 +92,7 @@ def table_specs(cfg: ReproduceConfig) -> list[ExperimentSpec]:
     """
     cfg.validate()
     physics = _preset_name(cfg.physics)
+    generator = _generator(cfg.generator, physics)
     specs = []
     for number in cfg.tables:
         table = paper_tables()[number]
@@ -112,6 +116,7 @@ def table_specs(cfg: ReproduceConfig) -> list[ExperimentSpec]:
                     physics=physics,
                     gallery=cfg.gallery if e <= GALLERY_EXPERIMENTS else 0,
                     grasp_model=cfg.grasp_model,
+                    generator=generator,
                 )
             )
     specs.sort(key=lambda s: s.experiment)  # stable: table order within an experiment
@@ -125,6 +130,7 @@ class CompareConfig:
     Attributes:
         planners: registered planner names (at least two).
         tries: tries per planner in all, split into piles of ``tries_per_pile``.
+        generator: as in :class:`ReproduceConfig`; the rest as there and in ``towelsim pick``.
     """
 
     planners: tuple[str, ...] = ("highest_point", "convex_wrinkle")
@@ -137,6 +143,7 @@ class CompareConfig:
     physics: str | None = None
     gallery: int = 1
     grasp_model: str = "pinch"
+    generator: str | None = None
 
     def validate(self) -> None:
         from towelsim.planners import registry
@@ -157,6 +164,7 @@ def compare_specs(cfg: CompareConfig) -> list[ExperimentSpec]:
     """
     cfg.validate()
     physics = _preset_name(cfg.physics)
+    generator = _generator(cfg.generator, physics)
     piles = math.ceil(cfg.tries / cfg.tries_per_pile)
     specs = []
     for j in range(1, piles + 1):
@@ -178,9 +186,20 @@ def compare_specs(cfg: CompareConfig) -> list[ExperimentSpec]:
                     physics=physics,
                     gallery=cfg.gallery if j <= GALLERY_EXPERIMENTS else 0,
                     grasp_model=cfg.grasp_model,
+                    generator=generator,
                 )
             )
     return specs
+
+
+def _generator(name: str | None, physics: str) -> str:
+    """The pile generator by name: ``name``, or the preset's."""
+    from towelsim.sim.presets import get_preset, hang_config
+
+    if name is None:
+        return get_preset(physics).generator
+    hang_config(name)  # refuses an unknown name
+    return name
 
 
 def _preset_name(name: str | None) -> str:

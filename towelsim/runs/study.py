@@ -44,6 +44,9 @@ class ExperimentSpec:
         camera_seed: seed of the camera-noise generator.
         physics: name of the physics preset (``towelsim.sim.presets``).
         grasp_model: how cloth is held (``towelsim.robot.grasp.GRASP_MODELS``).
+        generator: how the pile's towels are crumpled (``towelsim.sim.presets.GENERATORS``;
+            ``None``: the preset's). The protocols (``towelsim.paper.protocols``) name it, so
+            that a run's identity says which it was.
         gallery: pictures kept per outcome (success / failure) in this experiment.
     """
 
@@ -60,6 +63,7 @@ class ExperimentSpec:
     physics: str
     gallery: int = 0
     grasp_model: str = "pinch"
+    generator: str | None = None
 
     @property
     def key(self) -> str:
@@ -79,6 +83,7 @@ class ExperimentSpec:
             seed=self.pile_seed,
             grasp_model=self.grasp_model,
             planner=self.planner,
+            generator=self.generator,
         )
 
     def validate(self) -> None:
