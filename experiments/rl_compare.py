@@ -6,17 +6,22 @@ one loop, :func:`run_episodes`, and the same table: tries, success rate (GN = 1)
 GN = 0 / 1 / >= 2 shares with Wilson 95 % intervals (``towelsim.reporting.stats.wilson``), failure
 classes, mean return per episode.
 
-With ``--train-steps N`` and the optional ``[rl]`` extra (``pip install towelsim[rl]``:
-Stable-Baselines3) a small PPO agent is trained for ``N`` environment steps (pick tries)
-on piles of other seeds and evaluated like the rest. It sees the depth image block-median
-decimated to 30 × 53 (:class:`AgentObservation`). A few hundred tries, which is what a
-laptop affords at seconds per try, is far too little to learn grasping: the point is the
-shared loop, not the agent.
+With ``--train-tries N`` and the optional ``[rl]`` extra (``pip install towelsim[rl]``:
+Stable-Baselines3) a PPO agent is trained for ``N`` pick tries on a pool of training piles
+(``towelsim.experiments.rl_ppo``: checkpointed in ``OUT/ppo`` every ``--eval-every``
+tries, where a learning-curve point is measured on held-out piles; the same command
+resumes a stopped run, ``--stop-after`` stops it with exit status 3) and evaluated like the
+rest as ``ppo``. It sees the depth image block-median decimated to 30 x 53.
+
+``OUT/results.json`` holds ``train_tries``, ``eval_episodes`` and, per policy, ``tries``,
+``successes``, the GN = 0 and GN >= 2 counts and the Wilson interval; the paired
+differences by pile; the learning curve; ``OUT/curve.png`` draws it, ``OUT/tries.jsonl.gz``
+has every evaluation try.
 
 Usage::
 
     MUJOCO_GL=egl python -m towelsim.experiments.rl_compare --episodes 5 --num-towels 2 \\
-        --pile-cache out/piles --out out/rl_compare [--train-steps 64]
+        --pile-cache out/piles --out out/rl_compare [--train-tries 2000]
 """
 
 from __future__ import annotations
@@ -127,87 +132,10 @@ def make_policy(name: str, env: gym.Env, seed: int) -> Policy:
     return PlannerPolicy(name, config=env.unwrapped.cfg)
 
 
-class AgentObservation(gym.ObservationWrapper):
-    """What the RL agent sees: the depth image block-median decimated by ``factor``."""
-
-    def __init__(self, env: gym.Env, factor: int = 16):
-        super().__init__(env)
-        from towelsim.envs.observations import decimate
-
-        self._decimate = decimate
-        self.factor = factor
-        h, w = env.observation_space["depth"].shape
-        high = env.observation_space["depth"].high.max()
-        self.observation_space = gym.spaces.Box(
-            0.0, high, shape=(h // factor, w // factor), dtype=np.float32
-        )
-
-    def observation(self, observation: dict) -> np.ndarray:
-        return self._decimate(observation["depth"], self.factor)
-
-
-def import_sb3():
-    """Import Stable-Baselines3 (and torch), or exit with how to install it.
-
-    Import it before building environments: importing torch's triton into a process
-    that already holds MuJoCo's renderers and worker threads has crashed (segfault in
-    ``triton/knobs.py``, seen under pytest)."""
-    try:
-        import stable_baselines3
-        import torch
-    except ImportError as err:
-        raise SystemExit("--train-steps needs the [rl] extra: pip install 'towelsim[rl]'") from err
-    torch.set_num_threads(1)
-    return stable_baselines3
-
-
-def train_agent(env: gym.Env, steps: int, seed: int):
-    """A PPO agent (Stable-Baselines3, MLP policy) trained for ``steps`` pick tries."""
-    PPO = import_sb3().PPO
-    n_steps = max(8, min(64, steps))
-    model = PPO(
-        "MlpPolicy",
-        _TrainSeeds(AgentObservation(env), seed + TRAIN_SEED_OFFSET),
-        n_steps=n_steps,
-        batch_size=n_steps,
-        n_epochs=4,
-        seed=seed,
-        device="cpu",
-        verbose=0,
-    )
-    model.learn(total_timesteps=steps)
-    return model
-
-
-class _TrainSeeds(gym.Wrapper):
-    """Shifts every reset seed by ``offset`` and seeds the first reset (SB3 may reset
-    without one), so training piles are reproducible and never the evaluation piles."""
-
-    def __init__(self, env: gym.Env, offset: int):
-        super().__init__(env)
-        self.offset = offset
-        self._seeded = False
-
-    def reset(self, *, seed=None, options=None):
-        if seed is None and not self._seeded:
-            seed = 0
-        self._seeded = True
-        seed = None if seed is None else seed + self.offset
-        return self.env.reset(seed=seed, options=options)
-
-
-def agent_policy(model, factor: int = 16) -> Policy:
-    from towelsim.envs.observations import decimate
-
-    def act(obs: dict, info: dict) -> np.ndarray:
-        action, _ = model.predict(decimate(obs["depth"], factor), deterministic=True)
-        return np.asarray(action, dtype=np.float32)
-
-    return act
-
-
 # -- command line ----------------------------------------------------------------------------------
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    from towelsim.commands import add_stop_after
+
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--env", default="towelsim/TowelPickTable-v0")
     p.add_argument("--towel", default=None, help="towel kind (default: the id's)")
@@ -215,12 +143,31 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--max-tries", type=int, default=None)
     p.add_argument("--decimation", type=int, default=1, help="of the observed depth")
     p.add_argument("--preset", default=None, help="physics preset (default: towelsim's)")
-    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--episodes", type=int, default=5, help="held-out evaluation piles")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES))
-    p.add_argument("--train-steps", type=int, default=0, help="PPO budget in tries (0: none)")
+    p.add_argument("--policies", nargs="*", default=list(DEFAULT_POLICIES), help="untrained ones")
+    p.add_argument(
+        "--train-tries",
+        "--train-steps",
+        dest="train_tries",
+        type=int,
+        default=0,
+        help="PPO budget in tries (0: no PPO); resumes from OUT/ppo",
+    )
+    p.add_argument(
+        "--graspmap-tries",
+        type=int,
+        default=0,
+        help="budget of the learned grasp-quality map in tries (0: none); resumes from "
+        "OUT/graspmap",
+    )
+    p.add_argument("--n-envs", type=int, default=1, help="PPO's environments (processes if > 1)")
+    p.add_argument("--eval-every", type=int, default=256, help="tries between curve points")
+    p.add_argument("--curve-episodes", type=int, default=10, help="piles of each curve point")
+    p.add_argument("--pool", type=int, default=200, help="training piles, cycled")
     p.add_argument("--pile-cache", type=Path, default=None)
-    p.add_argument("--out", type=Path, default=None, help="write results.json and results.md")
+    p.add_argument("--out", type=Path, default=None, help="results.json, results.md, the PPO run")
+    add_stop_after(p)
     return p.parse_args(argv)
 
 
@@ -234,33 +181,171 @@ def env_kwargs(args: argparse.Namespace) -> dict:
     return kwargs
 
 
+def train_config(args: argparse.Namespace):
+    from towelsim.experiments.rl_ppo import TrainConfig
+
+    return TrainConfig(
+        tries=args.train_tries,
+        pool=args.pool,
+        n_envs=args.n_envs,
+        eval_every=args.eval_every,
+        curve_episodes=args.curve_episodes,
+        seed=args.seed,
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
+    from towelsim.commands import deadline
+
     args = parse_args(argv)
-    if args.train_steps:
-        import_sb3()
+    if (args.train_tries or args.graspmap_tries) and args.out is None:
+        raise SystemExit("training needs --out (the learned policies are checkpointed there)")
+    if args.train_tries:
+        from towelsim.experiments import rl_ppo
+
+        rl_ppo.import_sb3()
+        train_config(args).validate()
     gym.register_envs(towelsim)
     env = gym.make(args.env, **env_kwargs(args))
     seeds = [args.seed + e for e in range(args.episodes)]
-    summaries, records = [], {}
     policies = {name: make_policy(name, env, args.seed) for name in args.policies}
-    if args.train_steps:
-        t0 = time.perf_counter()
-        model = train_agent(env, args.train_steps, args.seed)
-        print(f"trained PPO for {args.train_steps} tries in {time.perf_counter() - t0:.0f} s")
-        policies[f"ppo ({args.train_steps} tries)"] = agent_policy(model)
+    training, stop_at = {}, deadline(args.stop_after)
+    if args.train_tries:
+        model, training["ppo"] = _train(args, env, stop_at)
+        policies["ppo"] = rl_ppo.agent_policy(model)
+    if args.graspmap_tries:
+        policies["graspmap"], training["graspmap"] = _train_graspmap(args, env, stop_at)
+    budgets = {"ppo": args.train_tries, "graspmap": args.graspmap_tries}
+    if any(state["tries"] < budgets[name] for name, state in training.items()):
+        env.close()
+        return 3  # stopped by --stop-after: the same command resumes
+    summaries, records = [], {}
     for name, policy in policies.items():
-        records[name] = run_episodes(env, policy, seeds)
+        trained = training.get(name, {}).get("tries", 0)
+        run = lambda p=policy: run_episodes(env, p, seeds)  # noqa: E731
+        records[name] = _evaluated(args, name, trained, run)
         summaries.append(summarize(name, records[name]))
         print(format_table(summaries[-1:]).splitlines()[-1], flush=True)
     table = format_table(summaries)
     print(table)
     if args.out:
-        _write(args, summaries, records, table, preset=env.unwrapped.preset.name)
+        _write(args, summaries, records, table, env.unwrapped.preset.name, training or None)
     env.close()
     return 0
 
 
-def _write(args, summaries, records, table, preset: str) -> None:
+def _evaluated(args, name: str, trained: int, run: Callable[[], list[dict]]) -> list[dict]:
+    """A policy's evaluation tries, from ``OUT/eval/NAME.json`` when that holds the same
+    evaluation (environment, seeds, and for a learned policy its training tries), else
+    run and kept there: a second run with one more policy evaluates only that one."""
+    key = {"env": {"id": args.env, **env_kwargs(args)}, "episodes": args.episodes}
+    key.update(seed=args.seed, policy=name, train_tries=trained)
+    key = json.loads(json.dumps(key))
+    path = None if args.out is None else args.out / "eval" / f"{name}.json"
+    if path is not None and path.exists():
+        saved = json.loads(path.read_text())
+        if saved["key"] == key:
+            print(f"{name}: evaluation read from {path}")
+            return saved["tries"]
+    rows = run()
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"key": key, "tries": rows}) + "\n")
+    return rows
+
+
+def _train(args, env: gym.Env, stop_at: float | None):
+    """PPO trained (or resumed) in ``OUT/ppo``, with a learning-curve point every
+    ``--eval-every`` tries on ``--curve-episodes`` held-out piles (their own seeds)."""
+    from towelsim.experiments import rl_ppo
+
+    kwargs = env_kwargs(args)
+    curve = _curve(env, args)
+    return rl_ppo.train(
+        train_config(args),
+        args.out / "ppo",
+        lambda: gym.make(args.env, **kwargs),
+        curve_policy_eval=None if curve is None else lambda m: curve(rl_ppo.agent_policy(m)),
+        deadline=stop_at,
+        env_settings={"id": args.env, **kwargs},
+    )
+
+
+def _train_graspmap(args, env: gym.Env, stop_at: float | None):
+    """The grasp-quality map (``rl_graspmap``) learned (or resumed) in ``OUT/graspmap`` on
+    the same training piles as PPO, in this process's environment."""
+    from towelsim.experiments import rl_graspmap
+
+    cfg = rl_graspmap.GraspMapConfig(
+        tries=args.graspmap_tries,
+        pool=args.pool,
+        eval_every=args.eval_every,
+        curve_episodes=args.curve_episodes,
+        seed=args.seed,
+    )
+    policy, state = rl_graspmap.train(
+        cfg,
+        args.out / "graspmap",
+        env,
+        curve_policy_eval=_curve(env, args),
+        deadline=stop_at,
+        env_settings={"id": args.env, **env_kwargs(args)},
+    )
+    return policy, state
+
+
+def _curve(env: gym.Env, args) -> Callable[[Policy], dict] | None:
+    """A learning-curve point: a policy on ``--curve-episodes`` held-out piles of their own
+    seeds (``rl_ppo.CURVE_SEED_BASE + e``)."""
+    from towelsim.experiments import rl_ppo
+
+    if not args.curve_episodes:
+        return None
+    seeds = [rl_ppo.CURVE_SEED_BASE + e for e in range(args.curve_episodes)]
+
+    def curve(policy: Policy) -> dict:
+        t0 = time.perf_counter()
+        counts = gn_counts(run_episodes(env, policy, seeds))
+        return {
+            "episodes": len(seeds),
+            "tries": counts.tries,
+            "successes": counts.gn1,
+            "gn_counts": list(counts.as_tuple()),
+            "wall_s": round(time.perf_counter() - t0, 1),
+        }
+
+    return curve
+
+
+def paired(records: dict[str, list[dict]], base: str = "random") -> dict:
+    """Success-rate differences of every policy against every other, paired by pile
+    (``towelsim.reporting.stats.paired_difference``)."""
+    from towelsim.reporting.stats import paired_difference
+
+    names = list(records)
+    seeds = sorted({r["seed"] for rows in records.values() for r in rows})
+
+    def per_pile(name):
+        rows = records[name]
+        succ = [sum(r["gn"] == 1 for r in rows if r["seed"] == s) for s in seeds]
+        tries = [sum(1 for r in rows if r["seed"] == s) for s in seeds]
+        return succ, tries
+
+    out = {}
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            (sa, na), (sb, nb) = per_pile(a), per_pile(b)
+            keep = [k for k in range(len(seeds)) if na[k] and nb[k]]
+            pick = [[v[k] for k in keep] for v in (sa, na, sb, nb)]
+            d = paired_difference(*pick) if keep else None
+            out[f"{b} - {a}"] = (
+                None if d is None else {"diff": d.estimate, "low": d.low, "high": d.high}
+            )
+    return out
+
+
+def _write(args, summaries, records, table, preset: str, training: dict | None) -> None:
+    import gzip
     import platform
 
     import mujoco
@@ -273,9 +358,45 @@ def _write(args, summaries, records, table, preset: str) -> None:
         machine=platform.processor() or platform.machine(),
         date_utc=time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
     )
-    doc = {"config": config, "summaries": summaries, "tries": records}
+    policies = {}
+    for s in summaries:
+        shares = s["gn_shares"]
+        policies[s["policy"]] = {
+            "tries": s["tries"],
+            "successes": s["success"]["count"],
+            "gn0": shares["0"]["count"],
+            "gn2_or_more": shares["2"]["count"],
+            "success": s["success"],
+            "failures": s["failures"],
+            "wall_s_per_try": s["wall_s_per_try"],
+        }
+    training = training or {}
+    doc = {
+        "train_tries": int(training.get("ppo", {}).get("tries", 0)),
+        "eval_episodes": args.episodes,
+        "policies": policies,
+        "paired_differences": paired(records),
+        "summaries": summaries,
+        "config": config,
+    }
+    if training:
+        from towelsim.experiments import rl_ppo
+
+        curves = {name: rl_ppo.read_curve(args.out / name) for name in training}
+        doc["training"] = {
+            name: {k: v for k, v in state.items() if k not in ("next_episode", "settings")}
+            | {"settings": state.get("settings")}
+            for name, state in training.items()
+        }
+        doc["curves"] = curves
+        baselines = {k: v for k, v in policies.items() if k not in curves}
+        rl_ppo.curve_figure(curves, baselines, args.out / "curve.png")
     (args.out / "results.json").write_text(json.dumps(doc, indent=1) + "\n")
     (args.out / "results.md").write_text(table + "\n")
+    with gzip.open(args.out / "tries.jsonl.gz", "wt") as f:
+        for name, rows in records.items():
+            for r in rows:
+                f.write(json.dumps({"policy": name, **r}) + "\n")
 
 
 if __name__ == "__main__":

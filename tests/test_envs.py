@@ -257,14 +257,18 @@ def test_rl_compare_trains_an_agent_with_the_rl_extra(tmp_path):
     """In a fresh process: torch must be imported before MuJoCo renders (see import_sb3)."""
     pytest.importorskip("stable_baselines3")
     args = ["--episodes", "1", "--num-towels", "1", "--decimation", "4", "--max-tries", "1"]
-    args += ["--policies", "random", "--train-steps", "8", "--pile-cache", str(tmp_path)]
+    args += ["--policies", "random", "--train-tries", "8", "--pile-cache", str(tmp_path)]
+    args += ["--eval-every", "8", "--curve-episodes", "1", "--pool", "2"]
     command = [sys.executable, "-m", "towelsim.experiments.rl_compare", *args]
     result = subprocess.run(
         [*command, "--out", str(tmp_path)], capture_output=True, text=True, timeout=600
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    summaries = json.loads((tmp_path / "results.json").read_text())["summaries"]
-    assert [s["policy"] for s in summaries] == ["random", "ppo (8 tries)"]
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert list(doc["policies"]) == ["random", "ppo"] and doc["train_tries"] >= 8
+    assert doc["eval_episodes"] == 1 and set(doc["policies"]["ppo"]) >= {"tries", "successes"}
+    assert [r["train_tries"] for r in doc["curve"]][0] == 0 and len(doc["curve"]) == 2
+    assert (tmp_path / "curve.png").exists() and (tmp_path / "ppo" / "model.zip").exists()
 
 
 # -- one try primitive: the environment's try is the benchmark's ---------------------------------
