@@ -17,7 +17,10 @@ one image, where PPO learns one action from the image as a whole.
   The fingers close along the camera x axis (``w = 0``), as the highest-point baseline's.
 * **Training**: on the pool of training piles of :mod:`rl_ppo` (never the evaluation
   piles); every ``update_every`` tries ``epochs`` passes over every try so far (Adam,
-  positives weighted by the negatives-to-positives ratio, at most 20).
+  positives weighted by the negatives-to-positives ratio, at most 20). A try's loss needs
+  the score of one cell, which depends only on the :data:`FIELD` cells around it (the
+  network's receptive field), so it is computed on that patch: a tenth of the image's
+  cost (the whole image took 0.3 s a try per pass on one core).
 
 A run lives in ``OUT/graspmap``: ``model.pt`` (network and optimiser), ``data.npz`` (the
 tries' inputs, pixels and labels), ``state.json`` and ``curve.jsonl``, written every
@@ -43,6 +46,8 @@ from .rl_ppo import CURVE, STATE, TRAIN_PILE_BASE, read_curve, read_state
 
 MODEL, DATA = "model.pt", "data.npz"
 HEIGHT_UNIT = 0.05
+#: receptive-field radius of :func:`make_net`, cells (2 + 4 + 8 from its three 5 x 5 layers)
+FIELD = 14
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,8 +57,8 @@ class GraspMapConfig:
     tries: int = 2000
     pool: int = 200
     factor: int = 8
-    update_every: int = 32
-    epochs: int = 3
+    update_every: int = 64
+    epochs: int = 2
     batch_size: int = 64
     learning_rate: float = 1e-3
     epsilon_end: float = 0.1
@@ -110,20 +115,49 @@ def cell_action(cell: tuple[int, int], shape: tuple[int, int], factor: int) -> n
 
 
 def make_net(seed: int):
-    """A small fully convolutional network: 2 channels in, one logit per cell out."""
+    """A small fully convolutional network: 2 channels in, one logit per cell out (its
+    receptive field: :data:`FIELD` cells each way)."""
     import torch
 
     torch.manual_seed(seed)
     nn = torch.nn
-    return nn.Sequential(
-        nn.Conv2d(2, 16, 5, padding=2),
-        nn.ReLU(),
-        nn.Conv2d(16, 32, 5, padding=4, dilation=2),
-        nn.ReLU(),
-        nn.Conv2d(32, 32, 5, padding=8, dilation=4),
-        nn.ReLU(),
-        nn.Conv2d(32, 1, 1),
-    )
+
+    class MapNet(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.hidden = nn.ModuleList(
+                [
+                    nn.Conv2d(2, 16, 5, padding=2),
+                    nn.Conv2d(16, 16, 5, padding=4, dilation=2),
+                    nn.Conv2d(16, 16, 5, padding=8, dilation=4),
+                ]
+            )
+            self.out = nn.Conv2d(16, 1, 1)
+
+        def forward(self, x, inside=None):
+            """``inside`` (patches): 1 on the image's cells, 0 beyond, where the whole
+            image's layers see zero padding: masked, a patch's centre is exact."""
+            for conv in self.hidden:
+                x = torch.relu(conv(x))
+                if inside is not None:
+                    x = x * inside
+            return self.out(x)
+
+    return MapNet()
+
+
+def patches(x: np.ndarray, rows: np.ndarray, cols: np.ndarray):
+    """``(patch, inside)``: each image's ``(2 FIELD + 1)^2`` cells around its ``(row,
+    col)`` (zero beyond the image), and the mask of those on the image."""
+    n, c, h, w = x.shape
+    padded = np.zeros((n, c + 1, h + 2 * FIELD, w + 2 * FIELD), np.float32)
+    padded[:, :c, FIELD : FIELD + h, FIELD : FIELD + w] = x
+    padded[:, c, FIELD : FIELD + h, FIELD : FIELD + w] = 1.0
+    size = 2 * FIELD + 1
+    out = np.empty((n, c + 1, size, size), np.float32)
+    for i, (r, col) in enumerate(zip(rows, cols, strict=True)):
+        out[i] = padded[i, :, r : r + size, col : col + size]
+    return out[:, :c], out[:, c:]
 
 
 class GraspMapPolicy:
@@ -162,12 +196,14 @@ class GraspMapPolicy:
 
 
 def fit(net, optimizer, data: dict, cfg: GraspMapConfig, rng) -> float:
-    """``cfg.epochs`` passes of weighted BCE on the logit at each try's cell; mean loss."""
+    """``cfg.epochs`` passes of weighted BCE on the logit at each try's cell (computed on
+    the cell's patch, :func:`patches`: the same logit); mean loss."""
     import torch
 
-    x = torch.from_numpy(np.asarray(data["x"], np.float32))
-    rows = torch.from_numpy(np.asarray(data["row"], np.int64))
-    cols = torch.from_numpy(np.asarray(data["col"], np.int64))
+    rows, cols = np.asarray(data["row"], np.int64), np.asarray(data["col"], np.int64)
+    x, inside = (
+        torch.from_numpy(a) for a in patches(np.asarray(data["x"], np.float32), rows, cols)
+    )
     y = torch.from_numpy(np.asarray(data["y"], np.float32))
     positives = float(y.sum())
     weight = min(20.0, (len(y) - positives) / positives) if positives else 1.0
@@ -177,7 +213,7 @@ def fit(net, optimizer, data: dict, cfg: GraspMapConfig, rng) -> float:
         order = torch.from_numpy(rng.permutation(len(y)))
         for start in range(0, len(y), cfg.batch_size):
             b = order[start : start + cfg.batch_size]
-            logits = net(x[b])[torch.arange(len(b)), 0, rows[b], cols[b]]
+            logits = net(x[b], inside[b])[:, 0, FIELD, FIELD]
             loss = loss_fn(logits, y[b])
             optimizer.zero_grad()
             loss.backward()

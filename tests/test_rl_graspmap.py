@@ -112,3 +112,16 @@ def test_a_frame_without_candidates_is_the_no_grasp_action():
     policy = gm.GraspMapPolicy(gm.make_net(0), F)
     action = policy({"depth": np.zeros((H, W), np.float32)}, {"view": VIEW})
     assert action.tolist() == [-1.0, -1.0, 0.0] and policy.last is None
+
+
+def test_a_cells_score_on_its_patch_is_its_score_on_the_whole_image():
+    import torch
+
+    net = gm.make_net(1)
+    x = np.random.default_rng(2).normal(size=(1, 2, 30, 40)).astype(np.float32)
+    with torch.no_grad():
+        whole = net(torch.from_numpy(x))[0, 0].numpy()
+        for r, c in [(0, 0), (15, 20), (29, 39), (3, 37)]:
+            patch, inside = gm.patches(x, np.array([r]), np.array([c]))
+            score = net(torch.from_numpy(patch), torch.from_numpy(inside))
+            assert score[0, 0, gm.FIELD, gm.FIELD] == pytest.approx(float(whole[r, c]), abs=1e-5)
