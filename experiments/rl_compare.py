@@ -181,6 +181,13 @@ def env_kwargs(args: argparse.Namespace) -> dict:
     return kwargs
 
 
+def env_settings(args: argparse.Namespace) -> dict:
+    """What a learned policy's training and every evaluation depend on: the id and its
+    options, but the pile cache's place (a cached pile is the pile built again)."""
+    kwargs = {k: v for k, v in env_kwargs(args).items() if k != "pile_cache"}
+    return {"id": args.env, **kwargs}
+
+
 def train_config(args: argparse.Namespace):
     from towelsim.experiments.rl_ppo import TrainConfig
 
@@ -238,12 +245,13 @@ def _evaluated(args, name: str, trained: int, run: Callable[[], list[dict]]) -> 
     """A policy's evaluation tries, from ``OUT/eval/NAME.json`` when that holds the same
     evaluation (environment, seeds, and for a learned policy its training tries), else
     run and kept there: a second run with one more policy evaluates only that one."""
-    key = {"env": {"id": args.env, **env_kwargs(args)}, "episodes": args.episodes}
+    key = {"env": env_settings(args), "episodes": args.episodes}
     key.update(seed=args.seed, policy=name, train_tries=trained)
     key = json.loads(json.dumps(key))
     path = None if args.out is None else args.out / "eval" / f"{name}.json"
     if path is not None and path.exists():
         saved = json.loads(path.read_text())
+        saved["key"]["env"].pop("pile_cache", None)  # where piles are cached changes none
         if saved["key"] == key:
             print(f"{name}: evaluation read from {path}")
             return saved["tries"]
@@ -267,7 +275,7 @@ def _train(args, env: gym.Env, stop_at: float | None):
         lambda: gym.make(args.env, **kwargs),
         curve_policy_eval=None if curve is None else lambda m: curve(rl_ppo.agent_policy(m)),
         deadline=stop_at,
-        env_settings={"id": args.env, **kwargs},
+        env_settings=env_settings(args),
     )
 
 
@@ -289,7 +297,7 @@ def _train_graspmap(args, env: gym.Env, stop_at: float | None):
         env,
         curve_policy_eval=_curve(env, args),
         deadline=stop_at,
-        env_settings={"id": args.env, **env_kwargs(args)},
+        env_settings=env_settings(args),
     )
     return policy, state
 

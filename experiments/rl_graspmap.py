@@ -42,7 +42,7 @@ import numpy as np
 
 from towelsim.errors import ConfigError
 
-from .rl_ppo import CURVE, STATE, TRAIN_PILE_BASE, read_curve, read_state
+from .rl_ppo import CURVE, STATE, TRAIN_PILE_BASE, check_resume, read_curve, read_state
 
 MODEL, DATA = "model.pt", "data.npz"
 HEIGHT_UNIT = 0.05
@@ -242,16 +242,7 @@ def train(
     folder.mkdir(parents=True, exist_ok=True)
     settings = {**dataclasses.asdict(cfg), "env": json.loads(json.dumps(env_settings))}
     state = read_state(folder)
-    changed = sorted(
-        k
-        for k in settings
-        if k != "tries" and (state or {}).get("settings", {}).get(k) != settings[k]
-    )
-    if state is not None and changed:
-        raise ConfigError(
-            f"{folder} holds grasp-map training with other settings ({', '.join(changed)}); "
-            "resume it with the same settings or choose another --out"
-        )
+    check_resume(folder, state, settings, "grasp-map training")
     net = make_net(cfg.seed)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate)
     data = {"x": [], "row": [], "col": [], "y": []}

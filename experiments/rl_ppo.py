@@ -202,16 +202,7 @@ def train(
     folder.mkdir(parents=True, exist_ok=True)
     settings = {**dataclasses.asdict(cfg), "env": json.loads(json.dumps(env_settings))}
     state = read_state(folder)
-    changed = sorted(  # a larger budget goes on with the same run; nothing else may change
-        k
-        for k in settings
-        if k != "tries" and (state or {}).get("settings", {}).get(k) != settings[k]
-    )
-    if state is not None and changed:
-        raise ConfigError(
-            f"{folder} holds PPO training with other settings ({', '.join(changed)}); resume it "
-            "with the same settings or choose another --out"
-        )
+    check_resume(folder, state, settings, "PPO training")
     if state is None:
         state = {"settings": settings, "tries": 0, "steps": 0, "wall_s": 0.0}
         state["next_episode"] = list(range(cfg.n_envs))
@@ -258,6 +249,26 @@ def train(
     finally:
         venv.close()
     return model, state
+
+
+def check_resume(folder: Path, state: dict | None, settings: dict, what: str) -> None:
+    """Refuse to resume a training ``state`` made with other ``settings``: a larger
+    budget (``tries``) goes on with the same run, and where the piles are cached
+    (``env.pile_cache``) changes no pile; anything else would mix two runs."""
+    if state is None:
+        return
+
+    def norm(s: dict) -> dict:
+        env = {k: v for k, v in (s.get("env") or {}).items() if k != "pile_cache"}
+        return {**{k: v for k, v in s.items() if k != "tries"}, "env": env}
+
+    saved, now = norm(state.get("settings", {})), norm(settings)
+    changed = sorted(k for k in now.keys() | saved.keys() if saved.get(k) != now.get(k))
+    if changed:
+        raise ConfigError(
+            f"{folder} holds {what} with other settings ({', '.join(changed)}); resume it "
+            "with the same settings or choose another --out"
+        )
 
 
 def _save(model, state: dict, folder: Path) -> None:

@@ -74,6 +74,16 @@ def test_a_resume_with_other_settings_is_refused(tmp_path):
         rl_ppo.train(_cfg(), tmp_path, ToyPick, None, log=lambda _: None, env_settings={"x": 1})
 
 
+def test_where_the_piles_are_cached_is_not_a_setting(tmp_path):
+    env = {"id": "toy", "num_towels": 2, "pile_cache": "/a"}
+    rl_ppo.train(_cfg(tries=16), tmp_path, ToyPick, None, log=lambda _: None, env_settings=env)
+    moved = {**env, "pile_cache": "/b"}
+    _, state = rl_ppo.train(
+        _cfg(tries=16), tmp_path, ToyPick, None, log=lambda _: None, env_settings=moved
+    )
+    assert state["tries"] >= 16
+
+
 def test_a_deadline_stops_training_before_its_budget(tmp_path):
     _, state = rl_ppo.train(_cfg(), tmp_path, ToyPick, None, deadline=0.0, log=lambda _: None)
     assert state["tries"] == 0
