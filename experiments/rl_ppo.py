@@ -296,13 +296,17 @@ def curve_figure(curves: dict[str, list[dict]], baselines: dict[str, dict], path
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    learned = iter(["tab:blue", "tab:red", "tab:brown", "tab:pink"])
     for name, curve in curves.items():
         x = [r["train_tries"] for r in curve]
         w = [wilson(r["successes"], r["tries"]) for r in curve]
         y = [100 * i.estimate for i in w]
         err = [[100 * (i.estimate - i.low) for i in w], [100 * (i.high - i.estimate) for i in w]]
-        ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"{name} (curve piles)")
-    colours = iter(["tab:grey", "tab:orange", "tab:green", "tab:red", "tab:purple"])
+        colour = next(learned)
+        ax.errorbar(
+            x, y, yerr=err, marker="o", capsize=3, color=colour, label=f"{name} (curve piles)"
+        )
+    colours = iter(["tab:grey", "tab:orange", "tab:green", "tab:purple", "tab:olive"])
     for name, b in baselines.items():
         i = wilson(b["successes"], b["tries"])
         colour = next(colours)
