@@ -11,7 +11,12 @@ Stable-Baselines3) a PPO agent is trained for ``N`` pick tries on a pool of trai
 (``towelsim.experiments.rl_ppo``: checkpointed in ``OUT/ppo`` every ``--eval-every``
 tries, where a learning-curve point is measured on held-out piles; the same command
 resumes a stopped run, ``--stop-after`` stops it with exit status 3) and evaluated like the
-rest as ``ppo``. It sees the depth image block-median decimated to 30 x 53.
+rest as ``ppo``. It sees the depth image block-median decimated to 30 x 53. With
+``--graspmap-tries N`` (PyTorch) a grasp-quality map (``towelsim.experiments.rl_graspmap``)
+learns online from ``N`` of its own tries on the same training piles, checkpointed in
+``OUT/graspmap``, and is evaluated as ``graspmap``. Each policy's evaluation is kept in
+``OUT/eval/NAME.json`` and read back by a later run with the same environment settings,
+seeds and (for a learned policy) training tries.
 
 ``OUT/results.json`` holds ``train_tries``, ``eval_episodes`` and, per policy, ``tries``,
 ``successes``, the GN = 0 and GN >= 2 counts and the Wilson interval; the paired
@@ -41,8 +46,6 @@ from towelsim.reporting.stats import wilson
 from towelsim.reporting.tally import failure_counts, gn_counts
 
 DEFAULT_POLICIES = ("random", "highest_point", "convex_wrinkle")
-#: training piles are drawn from seeds this far from the evaluation seeds
-TRAIN_SEED_OFFSET = 1_000_000
 
 Policy = Callable[[dict, dict], np.ndarray]
 

@@ -267,7 +267,8 @@ def test_rl_compare_trains_an_agent_with_the_rl_extra(tmp_path):
     doc = json.loads((tmp_path / "results.json").read_text())
     assert list(doc["policies"]) == ["random", "ppo"] and doc["train_tries"] >= 8
     assert doc["eval_episodes"] == 1 and set(doc["policies"]["ppo"]) >= {"tries", "successes"}
-    assert [r["train_tries"] for r in doc["curve"]][0] == 0 and len(doc["curve"]) == 2
+    curve = doc["curves"]["ppo"]
+    assert [r["train_tries"] for r in curve][0] == 0 and len(curve) == 2
     assert (tmp_path / "curve.png").exists() and (tmp_path / "ppo" / "model.zip").exists()
 
 
