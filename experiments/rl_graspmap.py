@@ -42,7 +42,7 @@ import numpy as np
 
 from towelsim.errors import ConfigError
 
-from .rl_ppo import CURVE, STATE, TRAIN_PILE_BASE, check_resume, read_curve, read_state
+from .rl_ppo import STATE, TRAIN_PILE_BASE, check_resume, curve_point, read_curve, read_state
 
 MODEL, DATA = "model.pt", "data.npz"
 HEIGHT_UNIT = 0.05
@@ -256,7 +256,7 @@ def train(
             data = {k: list(f[k]) for k in data}
     state["settings"] = settings
     if not read_curve(folder) and curve_policy_eval is not None:
-        _curve_point(folder, state, curve_policy_eval(GraspMapPolicy(net, cfg.factor)))
+        curve_point(folder, state, curve_policy_eval(GraspMapPolicy(net, cfg.factor)))
     next_save = (state["tries"] // cfg.eval_every + 1) * cfg.eval_every
     t0 = time.perf_counter()
     while state["tries"] < cfg.tries:
@@ -300,7 +300,7 @@ def train(
                 f"{int(sum(data['y']))} successes so far"
             )
             if curve_policy_eval is not None:
-                _curve_point(folder, state, curve_policy_eval(GraspMapPolicy(net, cfg.factor)))
+                curve_point(folder, state, curve_policy_eval(GraspMapPolicy(net, cfg.factor)))
             next_save = (state["tries"] // cfg.eval_every + 1) * cfg.eval_every
             t0 = time.perf_counter()
     return GraspMapPolicy(net, cfg.factor), state
@@ -324,9 +324,3 @@ def _save(net, optimizer, data: dict, state: dict, folder: Path) -> None:
     os.replace(folder / "d.tmp.npz", folder / DATA)
     (folder / "s.tmp").write_text(json.dumps(state, indent=1) + "\n")
     os.replace(folder / "s.tmp", folder / STATE)
-
-
-def _curve_point(folder: Path, state: dict, result: dict) -> None:
-    row = {"train_tries": state["tries"], "train_steps": state["steps"], **result}
-    with open(folder / CURVE, "a") as f:
-        f.write(json.dumps(row) + "\n")

@@ -225,7 +225,7 @@ def train(
             verbose=0,
         )
     if not read_curve(folder) and curve_policy_eval is not None:
-        _curve_point(folder, state, curve_policy_eval(model), 0.0)
+        curve_point(folder, state, curve_policy_eval(model), 0.0)
     try:
         while state["tries"] < cfg.tries:
             if deadline is not None and time.time() >= deadline:
@@ -245,7 +245,7 @@ def train(
             rate = done / wall if wall > 0 else 0.0
             log(f"PPO: {state['tries']}/{cfg.tries} tries, {rate:.2f} tries/s")
             if curve_policy_eval is not None:
-                _curve_point(folder, state, curve_policy_eval(model), rate)
+                curve_point(folder, state, curve_policy_eval(model), rate)
     finally:
         venv.close()
     return model, state
@@ -281,9 +281,11 @@ def _save(model, state: dict, folder: Path) -> None:
     os.replace(folder / "state.tmp.json", folder / STATE)
 
 
-def _curve_point(folder: Path, state: dict, result: dict, rate: float) -> None:
+def curve_point(folder: Path, state: dict, result: dict, rate: float | None = None) -> None:
+    """Append a learning-curve row (``result`` at the state's tries) to ``curve.jsonl``."""
     row = {"train_tries": state["tries"], "train_steps": state["steps"], **result}
-    row["train_tries_per_s"] = round(rate, 3)
+    if rate is not None:
+        row["train_tries_per_s"] = round(rate, 3)
     with open(folder / CURVE, "a") as f:
         f.write(json.dumps(row) + "\n")
 
