@@ -190,6 +190,12 @@ class ConvexWrinkleConfig:
         """Neighbours to find per point: enough for the normals, the graph and the score."""
         return max(self.score_neighbors, self.graph_neighbors, self.normal_neighbors - 1)
 
+    @property
+    def neighbor_groups(self) -> tuple[int, int, int]:
+        """The nearest-neighbour sets each step reads as sets (:func:`neighbors.knn_index`):
+        the score's, the graph's (whose last member is its farthest) and the normals'."""
+        return self.score_neighbors, self.graph_neighbors, self.normal_neighbors - 1
+
 
 @dataclasses.dataclass
 class WrinkleAnalysis:
@@ -197,7 +203,9 @@ class WrinkleAnalysis:
 
     Attributes:
         frame: the preprocessed cloud (working frame).
-        neighbors: ``(M, K)`` kNN indices (:attr:`neighbor_dist2` gives their distances).
+        neighbors: ``(M, K)`` kNN indices in the groups of
+            :attr:`ConvexWrinkleConfig.neighbor_groups` (the first N are the N nearest, not
+            sorted among themselves; :attr:`neighbor_dist2` gives their distances).
         normals: ``(M, 3)`` unit normals toward the camera.
         convex: ``(M, K)`` distinct convex connections.
         concave: ``(M, K)`` distinct concave connections.
@@ -328,7 +336,12 @@ def analyze(
         return "empty_roi"
     with timer("knn"):
         nbr = neighbors.knn_index(
-            frame.points, cfg.neighbor_count, cfg.preprocess.voxel_size, cfg.max_neighbor_distance
+            frame.points,
+            cfg.neighbor_count,
+            cfg.preprocess.voxel_size,
+            cfg.max_neighbor_distance,
+            groups=cfg.neighbor_groups,
+            origin=frame.grid_origin,
         )
     with timer("normals"):
         nrm = normals.estimate_normals(

@@ -150,7 +150,8 @@ def _neighborhood_kernel(points, normals, neighbors, beta_thresh, n):  # pragma:
     the angles are ``alpha = acos(c)``, so with ``big = max(c_i, c_j)`` (the smaller angle)
     and ``small = min(c_i, c_j)``, ``beta >= beta_thresh`` iff ``alpha_big + t <= pi`` (i.e.
     ``big >= -cos t``) and ``small <= cos(alpha_big + t) = big cos t - sqrt(1 - big^2) sin t``:
-    no ``acos``; and, both sides times ``|d|``, no division either. The side (convex when
+    no ``acos``; both sides times ``|d|`` and squared (:func:`_criterion`), no division or
+    square root either. The side (convex when
     ``c_i > c_j``) is then a flag, not a branch: on a noisy
     surface it is a coin toss, and a mispredicted branch per pair cost 40 % of the kernel."""
     m, k = neighbors.shape
@@ -190,16 +191,25 @@ def _criterion(dx, dy, dz, nx, ny, nz, normals, q, cos_t, sin_t):  # pragma: no 
     nz)`` (see :func:`_neighborhood_kernel` for the algebra); ``apart`` is False for two
     points at the same place (no criterion)."""
     d2 = dx * dx + dy * dy + dz * dz
-    length = math.sqrt(d2)
-    if length == 0.0:
+    if d2 == 0.0:
         return False, False, False
     # the cosines times |d| (the tests hold for c |d|, scaled by |d| > 0): two divisions
     # fewer per pair, -15 % of the pair pass, where the divider and sqrt unit is the limit
     ci = nx * dx + ny * dy + nz * dz
     cj = normals[q, 0] * dx + normals[q, 1] * dy + normals[q, 2] * dz
     big, small = max(ci, cj), min(ci, cj)
-    root = math.sqrt(max(0.0, d2 - big * big))
-    distinct = (big >= -cos_t * length) & (small <= big * cos_t - root * sin_t)
+    # and squared, without |d| or the root: big >= -cos t |d| is big >= 0 or big^2 <= cos^2 t
+    # d2 (cos t >= 0; for t > 90 degrees big >= 0 and big^2 >= cos^2 t d2); small <= big cos t
+    # - sin t sqrt(d2 - big^2) is gap = big cos t - small >= 0 and gap^2 >= sin^2 t (d2 -
+    # big^2), sin t >= 0 (-0.45 ms of 7.3 for a pile, the same flags on it)
+    gap = big * cos_t - small
+    rest = max(0.0, d2 - big * big)
+    bound = cos_t * cos_t * d2
+    if cos_t >= 0.0:
+        facing = (big >= 0.0) | (big * big <= bound)
+    else:
+        facing = (big >= 0.0) & (big * big >= bound)
+    distinct = facing & (gap >= 0.0) & (gap * gap >= rest * (sin_t * sin_t))
     return True, distinct & (ci > cj), distinct & (ci < cj)
 
 

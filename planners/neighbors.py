@@ -14,7 +14,11 @@ The search, per point:
    all window candidates are kept.
 2. **Sort.** The kept candidates are bucket-sorted on their squared distance (64 buckets over
    ``[0, tau]``; a top-down view puts the squared distances of a disc's points about uniformly
-   there) and the nearly sorted result is finished by insertion sort, which is exact.
+   there) and the nearly sorted result is finished by insertion sort, which is exact, up to
+   the end of the bucket holding the k-th (the rest is never read). With ``groups``
+   (:func:`knn_index`) only the buckets holding the ranks of the groups are insertion-sorted:
+   a candidate in a lower bucket is nearer than one in a higher, so each group's members are
+   then exact, and its last column is its farthest member, in an unspecified order inside.
 3. **Proof.** Any point outside the window is farther horizontally than the window's border
    from the query; if the k-th distance found is below it, the k found are the k nearest.
    Otherwise (a point near a hole or the outline, 4-8 % of a pile) the window grows by one
@@ -29,12 +33,16 @@ ring search with an insertion into the top-k list, our first version, took ~0.7 
 
 The planner takes the indices alone (:func:`knn_index`, int32): every distance it needs it
 recomputes from the points as the search computed it (:func:`pair_dist2`), which costs less
-than writing and reading back a distance matrix as large as the index.
+than writing and reading back a distance matrix as large as the index. It takes them in
+groups (its 20 nearest for the graph and the score, its 31 nearest for the normals), as sets:
+the insertion sort inside the groups was a quarter of the 31-neighbour search (14.6 against
+12.1 ms for a 22,275-point pile, one core; BENCHMARKS.md).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numba as nb
 import numpy as np
@@ -58,13 +66,35 @@ def knn(
         ``k`` points lie within ``max_radius``) and float64 squared distances (``inf`` there),
         equal to :func:`pair_dist2` of the indices.
     """
-    return _knn(points, k, cell, max_radius, True)
+    return _knn(points, k, cell, max_radius, True, _ranks(None, k))
 
 
-def knn_index(points: np.ndarray, k: int, cell: float, max_radius: float) -> np.ndarray:
+def knn_index(
+    points: np.ndarray,
+    k: int,
+    cell: float,
+    max_radius: float,
+    groups: Sequence[int] | None = None,
+    origin: np.ndarray | None = None,
+) -> np.ndarray:
     """The indices of :func:`knn` alone (the planner's hot path: it needs no distance that
-    it does not recompute exactly, and 3.5 MB fewer written for a pile)."""
-    return _knn(points, k, cell, max_radius, False)[0]
+    it does not recompute exactly, and 3.5 MB fewer written for a pile).
+
+    Args:
+        groups: ``None`` for rows nearest first, as :func:`knn`. Else ranks ``r`` (``1..k``;
+            ``k`` is always one) at which a row is partitioned rather than sorted: for every
+            ``r``, the first ``r`` entries are the ``r`` nearest (the same set as
+            :func:`knn`'s, ties by the smaller index) and entry ``r - 1`` is the ``r``-th
+            nearest (with fewer than ``r`` found, the last found is the farthest); between
+            two ranks the order is unspecified (deterministic).
+        origin: ``(x, y)`` lower corner of the search's grid, at or below every point's
+            (default: the points' lower bounds). The column grid's own
+            (:attr:`preprocess.Frame.grid_origin`) puts every point in its cell in stored
+            order, and the search then reads the points without an index (-1.1 ms of 12.6
+            for a pile). The result does not depend on it (with ``groups``, only the order
+            inside a group).
+    """
+    return _knn(points, k, cell, max_radius, False, _ranks(groups, k), origin)[0]
 
 
 def pair_dist2(points: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -74,17 +104,34 @@ def pair_dist2(points: np.ndarray, index: np.ndarray) -> np.ndarray:
     return _pair_dist2(points, np.ascontiguousarray(index))
 
 
-def _knn(points, k, cell, max_radius, with_dist2):
+def _ranks(groups: Sequence[int] | None, k: int) -> np.ndarray:
+    """The kernel's ranks: empty for fully sorted rows, else the sorted distinct ranks."""
+    if groups is None:
+        return np.empty(0, dtype=np.int64)
+    ranks = sorted({int(r) for r in groups} | {k})
+    if ranks[0] < 1 or ranks[-1] > k:
+        raise ValueError(f"knn groups must be ranks in 1..{k}, got {tuple(groups)}")
+    return np.asarray(ranks, dtype=np.int64)
+
+
+def _knn(points, k, cell, max_radius, with_dist2, ranks, origin=None):
     m = len(points)
     if m == 0 or k == 0:
         return np.full((m, k), -1, dtype=np.int32), np.full((m, k), np.inf)
     points = np.ascontiguousarray(points, dtype=np.float64)
     lo, hi = _xy_bounds(points)
+    if origin is not None:
+        origin = np.asarray(origin, dtype=np.float64)
+        if origin.shape != (2,) or not np.all(origin <= lo):
+            raise ValueError(f"knn origin must be an (x, y) at or below every point, {origin}")
+        lo = origin
     extent = hi - lo
     cells = (extent[0] / cell + 1) * (extent[1] / cell + 1)
     if cells > MAX_GRID_CELLS:
         cell *= math.sqrt(cells / MAX_GRID_CELLS)
-    return _knn_kernel(points, k, cell, lo, max_radius, with_dist2)
+    grid = _grid(points, cell, lo)
+    kernel = _KERNELS[len(ranks) > 0, bool(_in_cell_order(grid[1]))]
+    return kernel(points, k, cell, lo, max_radius, with_dist2, ranks, *grid)
 
 
 @nb.njit(cache=True)
@@ -178,9 +225,45 @@ def _max_ring(cell, max_radius):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
-def _knn_kernel(points, k, cell, origin, max_radius, with_dist2):  # pragma: no cover
+def _in_cell_order(members):  # pragma: no cover - compiled
+    for s in range(members.shape[0]):
+        if members[s] != s:
+            return False
+    return True
+
+
+# The search specialised, at compile time, on ``grouped`` (ranks given) and ``direct`` (the
+# points in cell order, no index read): as run-time flags they cost 2 ms of 12 (measured).
+@nb.njit(cache=True)
+def _knn_sorted(points, k, cell, origin, max_radius, with_dist2, ranks, *grid):  # pragma: no cover
+    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, False, False)
+
+
+@nb.njit(cache=True)
+def _knn_sorted_direct(
+    points, k, cell, origin, max_radius, with_dist2, ranks, *grid
+):  # pragma: no cover - compiled
+    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, False, True)
+
+
+@nb.njit(cache=True)
+def _knn_grouped(points, k, cell, origin, max_radius, with_dist2, ranks, *grid):  # pragma: no cover
+    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, True, False)
+
+
+@nb.njit(cache=True)
+def _knn_grouped_direct(
+    points, k, cell, origin, max_radius, with_dist2, ranks, *grid
+):  # pragma: no cover - compiled
+    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, True, True)
+
+
+@nb.njit(cache=True, inline="always")
+def _knn_body(
+    points, k, cell, origin, max_radius, with_dist2, ranks, grid, grouped, direct
+):  # pragma: no cover - compiled
     m = points.shape[0]
-    start, members, ci, cj, nx, ny = _grid(points, cell, origin)
+    start, members, ci, cj, nx, ny = grid
     # every row is written in full below: pre-filling them is a pass over 3.5 MB (a pile)
     # that the rest of the planner pays for in evicted cache
     index = np.empty((m, k), dtype=np.int32)
@@ -201,16 +284,19 @@ def _knn_kernel(points, k, cell, origin, max_radius, with_dist2):  # pragma: no 
     tau = max_r2
     for p in range(m):
         t2 = min(tau, max_r2)
-        n = _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, near_d, near_i)
+        n = _window(points, p, r0, t2, start, members, direct, ci, cj, nx, ny, near_d, near_i)
         if n < k and t2 < max_r2:  # the guess was too small: every window candidate
             t2 = max_r2
-            n = _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, near_d, near_i)
-        _bucket_sort(near_d, near_i, n, t2, sort_d, sort_i, buckets, counts)
+            n = _window(points, p, r0, t2, start, members, direct, ci, cj, nx, ny, near_d, near_i)
+        _bucket_sort(near_d, near_i, n, t2, sort_d, sort_i, buckets, counts, k, ranks, grouped)
         found = min(n, k)
         border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r0, cell, origin)
         if not ((found == k and sort_d[k - 1] < border * border) or border >= max_radius):
             # near a hole or the outline: the k nearest of the window, merged with the ring
-            # of cells one farther out (the k nearest of the larger window)
+            # of cells one farther out (the k nearest of the larger window); the merge
+            # wants them sorted
+            if grouped:
+                _insertion_sort(sort_d, sort_i, 0, found)
             for t in range(found):
                 ring_i[t] = sort_i[t]
                 ring_d[t] = sort_d[t]
@@ -251,6 +337,15 @@ def _knn_kernel(points, k, cell, origin, max_radius, with_dist2):  # pragma: no 
     return index, dist2
 
 
+@nb.njit(cache=True, inline="always")
+def _window(
+    points, p, r0, t2, start, members, direct, ci, cj, nx, ny, out_d, out_i
+):  # pragma: no cover
+    if direct:
+        return _gather_direct(points, p, r0, t2, start, ci, cj, nx, ny, out_d, out_i)
+    return _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, out_d, out_i)
+
+
 @nb.njit(cache=True)
 def _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, out_d, out_i):  # pragma: no cover
     """The other points of the window around ``p`` within ``sqrt(t2)``, into ``out``; a row
@@ -261,6 +356,22 @@ def _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, out_d, out_i):  #
     for j in range(max(cj[p] - r0, 0), min(cj[p] + r0, ny - 1) + 1):
         for s in range(start[j * nx + i_lo], start[j * nx + i_hi + 1]):
             q = members[s]
+            dx, dy, dz = points[q, 0] - px, points[q, 1] - py, points[q, 2] - pz
+            d = dx * dx + dy * dy + dz * dz
+            out_d[n], out_i[n] = d, q
+            n += (d <= t2) & (q != p)
+    return n
+
+
+@nb.njit(cache=True)
+def _gather_direct(points, p, r0, t2, start, ci, cj, nx, ny, out_d, out_i):  # pragma: no cover
+    """:func:`_gather` for points in cell order (``members[s] = s``): no index to read. (A
+    branch on that inside one loop was as slow as reading the index.)"""
+    px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+    i_lo, i_hi = max(ci[p] - r0, 0), min(ci[p] + r0, nx - 1)
+    n = 0
+    for j in range(max(cj[p] - r0, 0), min(cj[p] + r0, ny - 1) + 1):
+        for q in range(start[j * nx + i_lo], start[j * nx + i_hi + 1]):
             dx, dy, dz = points[q, 0] - px, points[q, 1] - py, points[q, 2] - pz
             d = dx * dx + dy * dy + dz * dz
             out_d[n], out_i[n] = d, q
@@ -296,13 +407,22 @@ def _add_ring(
     return count
 
 
+@nb.njit(cache=True, inline="always")
+def _bucket(d, scale):  # pragma: no cover - compiled
+    return min(np.int64(d * scale), _BUCKETS - 1)
+
+
 @nb.njit(cache=True)
-def _bucket_sort(d, q, n, top, out_d, out_q, buckets, counts):  # pragma: no cover - compiled
-    """Sort ``(d, q)[:n]`` (``d`` in ``[0, top]``) into ``out``: buckets, then insertion."""
+def _bucket_sort(
+    d, q, n, top, out_d, out_q, buckets, counts, k, ranks, grouped
+):  # pragma: no cover - compiled
+    """Sort ``(d, q)[:n]`` (``d`` in ``[0, top]``) into ``out`` by buckets, then finish by
+    insertion: the first ``k`` entirely, or (``grouped``) only the bucket holding each rank
+    of ``ranks`` (see :func:`knn_index`)."""
     counts[:] = 0
     scale = _BUCKETS / top if top > 0 else 0.0
     for a in range(n):
-        b = min(np.int64(d[a] * scale), _BUCKETS - 1)
+        b = _bucket(d[a], scale)
         buckets[a] = b
         counts[b + 1] += 1
     for b in range(_BUCKETS):
@@ -311,10 +431,44 @@ def _bucket_sort(d, q, n, top, out_d, out_q, buckets, counts):  # pragma: no cov
         pos = counts[buckets[a]]
         counts[buckets[a]] = pos + 1
         out_d[pos], out_q[pos] = d[a], q[a]
-    for a in range(1, n):
+    if not grouped:
+        # what follows the bucket of the k-th is farther than the first k, and never read
+        end = min(n, k)
+        if end > 0:
+            last = _bucket(out_d[end - 1], scale)
+            while end < n and _bucket(out_d[end], scale) == last:
+                end += 1
+        _insertion_sort(out_d, out_q, 0, end)
+        return
+    for r in ranks:
+        at = min(r, n) - 1  # fewer than r: the group is all of them, its last the farthest
+        if at < 0:
+            break
+        _sort_bucket_at(out_d, out_q, n, at, scale)
+        if r >= n:
+            break
+
+
+@nb.njit(cache=True)
+def _sort_bucket_at(out_d, out_q, n, at, scale):  # pragma: no cover - compiled
+    """Insertion-sort the run of ``out[:n]`` in the bucket of position ``at``."""
+    b = _bucket(out_d[at], scale)
+    lo = at
+    while lo > 0 and _bucket(out_d[lo - 1], scale) == b:
+        lo -= 1
+    hi = at + 1
+    while hi < n and _bucket(out_d[hi], scale) == b:
+        hi += 1
+    _insertion_sort(out_d, out_q, lo, hi)
+
+
+@nb.njit(cache=True)
+def _insertion_sort(out_d, out_q, lo, hi):  # pragma: no cover - compiled
+    """Sort ``out[lo:hi]`` in the neighbour order (:func:`_before`)."""
+    for a in range(lo + 1, hi):
         da, qa = out_d[a], out_q[a]
         b = a
-        while b > 0 and _before(da, qa, out_d[b - 1], out_q[b - 1]):
+        while b > lo and _before(da, qa, out_d[b - 1], out_q[b - 1]):
             out_d[b], out_q[b] = out_d[b - 1], out_q[b - 1]
             b -= 1
         out_d[b], out_q[b] = da, qa
@@ -388,3 +542,11 @@ def _query_kernel(points, queries, k, cell, origin, max_radius):  # pragma: no c
             dist2[u],
         )
     return index, dist2
+
+
+_KERNELS = {  # (grouped, direct)
+    (False, False): _knn_sorted,
+    (False, True): _knn_sorted_direct,
+    (True, False): _knn_grouped,
+    (True, True): _knn_grouped_direct,
+}

@@ -120,6 +120,9 @@ class Frame:
             the mean fraction of occupied cells around a point (:func:`point_area`); the cell
             area where the camera samples every cell, more where it samples fewer (a far
             camera or a low resolution). NaN for an empty frame.
+        grid_origin: ``(2,)`` lower ``(x, y)`` corner of the column grid, or ``None`` for an
+            empty frame: a kNN search on the same grid reads the points in their stored
+            order (:func:`neighbors.knn_index`'s ``origin``).
     """
 
     points: np.ndarray
@@ -129,6 +132,7 @@ class Frame:
     num_roi: int
     too_large: bool = False
     point_area: float = math.nan
+    grid_origin: np.ndarray | None = None
 
 
 def working_frame(camera: CameraPose | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -164,9 +168,9 @@ def preprocess(
     )
     centroids, cells = grid
     found = _neighbor_cells(centroids, cells, int(shape[0]), int(shape[1]), sign, config.layer_gap)
-    keep = found >= config.min_neighbors
-    area = point_area(found[keep], config.voxel_size)
-    return Frame(centroids[keep], translation.copy(), up, int(valid), int(count), False, area)
+    kept, filled = _kept(centroids, found, config.min_neighbors)
+    area = _area(filled, len(kept), config.voxel_size)
+    return Frame(kept, translation.copy(), up, int(valid), int(count), False, area, origin)
 
 
 def point_area(found: np.ndarray, voxel_size: float) -> float:
@@ -178,10 +182,31 @@ def point_area(found: np.ndarray, voxel_size: float) -> float:
     is the cell's; where it is coarser (1.0 m at 424x240: 4.5 mm pixels on 3 mm cells) only a
     fraction of the cells hold a point and each point stands for more surface.
     """
-    if len(found) == 0:
+    return _area(int(np.minimum(found, 8).sum()), len(found), voxel_size)
+
+
+def _area(filled: int, count: int, voxel_size: float) -> float:
+    """:func:`point_area` from the sum of the capped counts (an exact integer sum, so the
+    mean is numpy's to the bit)."""
+    if count == 0:
         return math.nan
-    fill = (np.minimum(found, 8).mean() + 1.0) / 9.0
+    fill = (filled / count + 1.0) / 9.0
     return voxel_size * voxel_size / fill
+
+
+@nb.njit(cache=True)
+def _kept(points, found, min_neighbors):  # pragma: no cover - compiled
+    """The points with at least ``min_neighbors`` found, and the sum of their capped counts
+    (one pass: as numpy's mask, copy and mean it cost 0.44 ms of 4.4 for a pile)."""
+    out = np.empty((points.shape[0], 3))
+    m = 0
+    filled = 0
+    for p in range(points.shape[0]):
+        if found[p] >= min_neighbors:
+            out[m, 0], out[m, 1], out[m, 2] = points[p, 0], points[p, 1], points[p, 2]
+            filled += min(found[p], 8)
+            m += 1
+    return out[:m], filled
 
 
 @nb.njit(cache=True)

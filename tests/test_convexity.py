@@ -61,20 +61,25 @@ def test_equation_1_makes_concave_edges_lowest():
     assert valley < 0 < ridge
 
 
-def test_kernel_matches_literal_criterion():
+@pytest.mark.parametrize("beta_thresh", [BETA, math.radians(60), math.radians(120)])
+def test_kernel_matches_literal_criterion(beta_thresh):
     rng = np.random.default_rng(7)
     m, k = 300, 8
     points = rng.normal(size=(m, 3)) * 0.01
     normals = rng.normal(size=(m, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     neighbors = (np.arange(m)[:, None] + rng.integers(1, m, size=(m, k))) % m  # never itself
-    convex, concave, scores = convexity.neighborhood_convexity(points, normals, neighbors, BETA, k)
+    convex, concave, scores = convexity.neighborhood_convexity(
+        points, normals, neighbors, beta_thresh, k
+    )
     expected_scores = np.zeros(m)
     for p in range(m):
         for t in range(k):
             q = neighbors[p, t]
-            c, v, beta = convexity.connection(points[p], points[q], normals[p], normals[q], BETA)
-            if abs(beta - BETA) < 1e-9:
+            c, v, beta = convexity.connection(
+                points[p], points[q], normals[p], normals[q], beta_thresh
+            )
+            if abs(beta - beta_thresh) < 1e-9:
                 continue  # on the threshold itself rounding may differ
             assert (convex[p, t], concave[p, t]) == (c, v)
             if c:

@@ -190,3 +190,62 @@ def test_window_search_equals_the_ring_search(k):
         ring_index, ring_dist2 = neighbors.knn_of(points, np.arange(len(points)), k, 0.003, 0.02)
         assert np.array_equal(index, ring_index) and np.array_equal(dist2, ring_dist2)
         assert np.array_equal(neighbors.knn_index(points, k, 0.003, 0.02), index)
+
+
+def assert_grouped(grouped, index, ranks):
+    """``grouped`` holds, for each rank r, the r nearest of ``index`` (sorted rows) as a set
+    in its first r columns, with the r-th (or the last found) in column r - 1."""
+    found = (index >= 0).sum(axis=1)
+    assert np.array_equal(grouped >= 0, index >= 0)
+    for r in ranks:
+        head, ref = np.sort(grouped[:, :r], axis=1), np.sort(index[:, :r], axis=1)
+        assert np.array_equal(head, ref), r
+        last = np.minimum(found, r) - 1
+        rows = np.flatnonzero(last >= 0)
+        assert np.array_equal(grouped[rows, last[rows]], index[rows, last[rows]]), r
+
+
+@pytest.mark.parametrize("snap", [False, True], ids=["continuous", "ties"])
+def test_grouped_rows_hold_the_exact_nearest_sets(snap):
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        points = rng.uniform(0, 0.05, (int(rng.integers(1, 300)), 3))
+        if snap:
+            points = np.round(points, 3)
+        k = int(rng.integers(1, 32))
+        groups = sorted({int(g) for g in rng.integers(1, k + 1, size=2)})
+        cell = float(rng.choice([0.001, 0.003, 0.01]))
+        radius = float(rng.choice([0.004, 0.02, 0.1]))
+        index = neighbors.knn(points, k, cell, radius)[0]
+        grouped = neighbors.knn_index(points, k, cell, radius, groups=groups)
+        assert_grouped(grouped, index, [*groups, k])
+
+
+def test_grouped_search_on_a_pile_and_on_multi_point_cells():
+    """The planner's groups (20 and 31 of 31) on the frame and on stacked layers, where the
+    window fails and the fallback merges a ring; the frame's own grid origin changes only
+    the order inside a group, and puts the points in cell order (the search's direct path)."""
+    rng = np.random.default_rng(22)
+    frame = pile_frame()
+    clouds = [(frame.points, frame.grid_origin)]
+    clouds += [(multi_point_cloud(rng, 0.003), None) for _ in range(2)]
+    for points, origin in clouds:
+        index = neighbors.knn(points, 31, 0.003, 0.02)[0]
+        for at in (None, origin):
+            grouped = neighbors.knn_index(points, 31, 0.003, 0.02, groups=(20,), origin=at)
+            assert_grouped(grouped, index, [20, 31])
+        if origin is not None:
+            members = neighbors._grid(points, 0.003, origin)[1]
+            assert neighbors._in_cell_order(members)
+            sorted_rows = neighbors.knn_index(points, 31, 0.003, 0.02, origin=origin)
+            assert np.array_equal(sorted_rows, index)
+
+
+def test_bad_groups_and_origins_are_refused():
+    points = pile_frame().points[:200]
+    with pytest.raises(ValueError, match="groups"):
+        neighbors.knn_index(points, 20, 0.003, 0.02, groups=(0,))
+    with pytest.raises(ValueError, match="groups"):
+        neighbors.knn_index(points, 20, 0.003, 0.02, groups=(21,))
+    with pytest.raises(ValueError, match="origin"):
+        neighbors.knn_index(points, 20, 0.003, 0.02, origin=points[:, :2].max(axis=0))
