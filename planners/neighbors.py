@@ -3,7 +3,8 @@
 The points are bucketed in a 2D grid over the working frame's (x, y) with the voxel size as
 cell, cells in raster order (the column grid's own order, so a row of cells is one contiguous
 run of points). The result is the exact kNN in 3D within ``max_radius``, nearest first, ties
-by the smaller index: a function of the point set alone, not of the search order.
+by the smaller index: a function of the point set alone, not of the search order (with
+``groups``, the sets are; the order inside a group is the search's).
 
 The search, per point:
 
