@@ -141,10 +141,7 @@ def grasp_from_action(
     if found is None:
         return f"no depth within {radius} px of pixel {requested}"
     u, v = found
-    k = view.intrinsics
-    z = float(depth[v, u])
-    point_cam = np.array([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z])
-    position = view.camera.to_world(point_cam[None])[0]
+    position = deproject(view, u, v, float(depth[v, u]))
     if cfg.roi_only and not in_footprint(view.roi, position):
         return f"outside the ROI: pixel {found} is world point {np.round(position, 3).tolist()}"
     w = float(action[2]) * 0.5 * math.pi
@@ -162,13 +159,28 @@ def grasp_from_action(
     )
 
 
+def deproject(view: ViewGeometry, u, v, z) -> np.ndarray:
+    """World points of pixels ``(u, v)`` seen at depth ``z`` (scalars or arrays of one
+    shape): shape ``(..., 3)``."""
+    k = view.intrinsics
+    u, v, z = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (u, v, z)))
+    cam = np.stack([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z], axis=-1)
+    return view.camera.to_world(cam.reshape(-1, 3)).reshape(*u.shape, 3)
+
+
+def footprint_mask(roi: Box, points: np.ndarray) -> np.ndarray:
+    """:func:`in_footprint` of every point of ``(..., 3)`` ``points``."""
+    p = np.asarray(points, dtype=np.float64)
+    lo, hi = roi.lo, roi.hi
+    inside = (p[..., 0] >= lo[0]) & (p[..., 0] <= hi[0])
+    return inside & (p[..., 1] >= lo[1]) & (p[..., 1] <= hi[1]) & (p[..., 2] <= hi[2])
+
+
 def in_footprint(roi: Box, point: np.ndarray) -> bool:
     """Is ``point`` above the ROI's x-y footprint and below its top? (Its floor is left out:
     the ROI starts a few millimetres above the support, and a grasp on a towel lying flat
     is a grasp like any other.)"""
-    x, y, z = (float(c) for c in point)
-    lo, hi = roi.lo, roi.hi
-    return lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and z <= hi[2]
+    return bool(footprint_mask(roi, point))
 
 
 def check_action(action, size: int) -> np.ndarray:

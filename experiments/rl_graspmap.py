@@ -89,20 +89,14 @@ def features(depth: np.ndarray, factor: int) -> np.ndarray:
 
 def candidate_mask(depth: np.ndarray, view: dict, factor: int) -> np.ndarray:
     """Cells of the decimated image with depth whose point is in the ROI's footprint."""
-    from towelsim.envs.actions import ViewGeometry
+    from towelsim.envs.actions import ViewGeometry, deproject, footprint_mask
     from towelsim.envs.observations import decimate
 
     geometry = ViewGeometry.from_dict(view)
     d = decimate(depth, factor)
-    k = geometry.intrinsics
     rows, cols = np.indices(d.shape)
     u, v = cols * factor + (factor - 1) / 2, rows * factor + (factor - 1) / 2
-    cam = np.stack([(u - k.cx) * d / k.fx, (v - k.cy) * d / k.fy, d], axis=-1).reshape(-1, 3)
-    world = geometry.camera.to_world(cam).reshape(*d.shape, 3)
-    lo, hi = geometry.roi.lo, geometry.roi.hi
-    inside = (world[..., 0] >= lo[0]) & (world[..., 0] <= hi[0])
-    inside &= (world[..., 1] >= lo[1]) & (world[..., 1] <= hi[1]) & (world[..., 2] <= hi[2])
-    return inside & (d > 0)
+    return footprint_mask(geometry.roi, deproject(geometry, u, v, d)) & (d > 0)
 
 
 def cell_action(cell: tuple[int, int], shape: tuple[int, int], factor: int) -> np.ndarray:
