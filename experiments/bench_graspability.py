@@ -47,7 +47,6 @@ import itertools
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -144,7 +143,9 @@ def run(args: argparse.Namespace) -> int:
     heat_keys = _heat_piles(plan)
     jobs = [(p, names, depths, args, p["pile"] in heat_keys) for p in todo]
     jobs.sort(key=lambda job: -job[0]["size"])  # the long ones first: the workers end together
-    for rows in _map(pile_frames, jobs, args.workers):
+    from towelsim.runs.executors import map_unordered
+
+    for rows in map_unordered(pile_frames, jobs, args.workers):
         _append(args.out, rows)
         first = rows[0] if rows else None
         if first is not None:
@@ -789,32 +790,3 @@ def _planner_names(text: str) -> list[str]:
     if unknown:
         raise ConfigError(f"unknown planner(s) {unknown}; registered: {planners.names()}")
     return names
-
-
-def _ints(text: str, what: str) -> list[int]:
-    from towelsim.errors import ConfigError
-
-    try:
-        values = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise ConfigError(f"{what} takes comma-separated integers, got {text!r}") from None
-    if any(v < 1 for v in values):
-        raise ConfigError(f"{what} must be >= 1, got {text!r}")
-    return values
-
-
-def _map(fn, jobs: list[tuple], workers: int):
-    """``fn(*job)`` for each job, results as they finish (in this process for one worker)."""
-    if workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            yield fn(*job)
-        return
-    import multiprocessing
-
-    from towelsim.runs.executors import watch_parent
-
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=watch_parent) as pool:
-        futures = [pool.submit(fn, *job) for job in jobs]
-        for f in as_completed(futures):
-            yield f.result()

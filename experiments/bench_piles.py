@@ -58,10 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.experiments.bench_graspability import _ints, _map
-
     from towelsim.commands import writable_dir
     from towelsim.errors import ConfigError
+    from towelsim.runs.executors import map_unordered
 
     generators = args.generators.split(",")
     unknown = [g for g in generators if g not in GENERATORS]
@@ -70,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             f"--generators from {GENERATORS} (got {unknown or 'ok'}), --seeds and --workers "
             ">= 1, --visible-area > 0"
         )
-    sizes = _ints(args.sizes, "--sizes")
+    sizes = _positive_ints(args.sizes, "--sizes")
     writable_dir(args.out)
     seeds = np.random.SeedSequence([args.seed, 28]).generate_state(args.seeds)
     jobs = [
@@ -79,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     ]
     jobs.sort(key=lambda j: -j[0]["towels"])  # the long ones first
     rows, started = [], time.perf_counter()
-    for row in _map(pile_row, jobs, args.workers):
+    for row in map_unordered(pile_row, jobs, args.workers):
         rows.append(row)
         if not args.quiet:
             print(json.dumps({k: v for k, v in row.items() if k != "picture"}), flush=True)
@@ -263,3 +262,16 @@ def figure(pictures: dict, generators: list[str], path: Path) -> Path | None:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def _positive_ints(text: str, what: str) -> list[int]:
+    """Comma-separated integers >= 1 of an option (``what`` names it in the error)."""
+    from towelsim.errors import ConfigError
+
+    try:
+        values = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"{what} takes comma-separated integers, got {text!r}") from None
+    if any(v < 1 for v in values):
+        raise ConfigError(f"{what} must be >= 1, got {text!r}")
+    return values

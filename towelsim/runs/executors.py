@@ -127,6 +127,23 @@ def watch_parent(interval: float = 0.5) -> None:
     threading.Thread(target=watch, name="towelsim-watch-parent", daemon=True).start()
 
 
+def map_unordered(fn: Callable, jobs: list[tuple], workers: int) -> Iterator:
+    """``fn(*job)`` for each job, results as they finish: in this process for one worker
+    (or one job), else in a ``spawn`` pool whose workers exit with their parent
+    (:func:`watch_parent`). ``fn`` must be importable (a module-level function)."""
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield fn(*job)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=watch_parent
+    ) as pool:
+        futures = [pool.submit(fn, *job) for job in jobs]
+        for f in concurrent.futures.as_completed(futures):
+            yield f.result()
+
+
 def _drain(tries, on_try) -> None:
     while True:
         try:
