@@ -5,7 +5,8 @@ The frames are synthetic piles (:func:`towelsim.planners.synthetic.random_pile`,
 seen from 0.8 m with the D435 noise model) at 848x480 and 640x480, seeded; for each, every
 registered convex-wrinkle variant and the highest-point baseline. Saved per frame and planner:
 the grasp ``(x, y, z, w, width)`` and, for the convex-wrinkle planners, the kNN indices and
-distances, normals, convex/concave flags, Algorithm-2 scores, FH labels and eligible points::
+distances, normals, convex/concave flags, Algorithm-2 scores, FH labels and eligible points
+(the per-pair arrays with each row nearest first, :func:`nearest_first`)::
 
     python -m towelsim.experiments.planner_regression save /tmp/before.npz   # old code
     python -m towelsim.experiments.planner_regression compare /tmp/before.npz  # new code
@@ -62,9 +63,20 @@ def intermediates(piles: int) -> dict[str, np.ndarray]:
                 grasp = [*result.position, result.w, result.width] if result.ok else [np.nan]
                 arrays[f"{key}_grasp"] = np.asarray(grasp, dtype=float)
                 analysis = result.debug.get("analysis")
-                for field in FIELDS if analysis is not None else ():
-                    arrays[f"{key}_{field}"] = np.asarray(getattr(analysis, field))
+                if analysis is not None:
+                    fields = {field: np.asarray(getattr(analysis, field)) for field in FIELDS}
+                    for field, array in nearest_first(fields).items():
+                        arrays[f"{key}_{field}"] = array
     return arrays
+
+
+def nearest_first(fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The per-pair arrays with every row nearest first (ties: the smaller index): the
+    planner's kNN rows are sets in groups (:func:`towelsim.planners.neighbors.knn_index`),
+    whose order inside a group is the search's, not a result."""
+    order = np.lexsort((fields["neighbors"], fields["neighbor_dist2"]), axis=1)
+    pairs = ("neighbors", "neighbor_dist2", "convex", "concave")
+    return {k: np.take_along_axis(v, order, axis=1) if k in pairs else v for k, v in fields.items()}
 
 
 def differences(saved: dict[str, np.ndarray], now: dict[str, np.ndarray]) -> list[str]:
