@@ -90,7 +90,8 @@ def differences(saved: dict[str, np.ndarray], now: dict[str, np.ndarray]) -> lis
         if a.shape != b.shape:
             lines.append(f"{key}: shape {a.shape} vs {b.shape}")
         elif not np.array_equal(a, b, equal_nan=True):
-            gap = np.nanmax(np.abs(a.astype(float) - b.astype(float)))
+            with np.errstate(invalid="ignore"):  # inf - inf where both pad
+                gap = np.nanmax(np.abs(a.astype(float) - b.astype(float)))
             lines.append(f"{key}: {np.count_nonzero(a != b)} values differ, max {gap:.3g}")
     return lines
 
