@@ -155,7 +155,8 @@ def patches(x: np.ndarray, rows: np.ndarray, cols: np.ndarray):
 
 
 class GraspMapPolicy:
-    """The map as a policy: ``policy(obs, info) -> action``; ``epsilon`` explores."""
+    """The map as a policy: ``policy(obs, info) -> action``; ``epsilon`` explores. Its
+    actions are the three numbers ``(u, v, w)`` (an environment without ``action_width``)."""
 
     def __init__(self, net, factor: int, epsilon: float = 0.0, rng=None):
         self.net, self.factor, self.epsilon = net, factor, epsilon
@@ -177,7 +178,7 @@ class GraspMapPolicy:
         allowed = candidate_mask(depth, info["view"], self.factor)
         if not allowed.any():
             self.last = None
-            return no_grasp_action(TowelPickConfig())
+            return no_grasp_action(TowelPickConfig(action_width=False))
         if self.rng.random() < self.epsilon:
             cells = np.argwhere(allowed)
             cell = tuple(cells[self.rng.integers(len(cells))])
