@@ -5,7 +5,8 @@ m, seen from 0.8 m with D435 noise) at 848x480 and 640x480, with the ROI the pil
 ``--cloud`` files (camera frame, e.g. simulated piles saved as PLY). The process is pinned to
 one core, numba to one thread and OpenMP (Open3D) to one thread. The first call of each planner
 (numba's JIT compile, or loading its on-disk cache) is timed apart and excluded from the
-statistics. Prints median and p95 per step, in ms.
+statistics. Prints median and p95 per step, in ms, and whether the median total is within
+:data:`TARGET_MS` (a verdict for this machine at this moment, never asserted).
 
     towelsim bench planner --repeats 50
     towelsim bench planner --resolution 1280x720
@@ -21,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+#: issue 24's latency target: the median total of a frame, one frame of a 30 fps stream
+TARGET_MS = 33.0
 PILE_EXTENT = (0.5, 0.4)
 CAMERA_HEIGHT = 0.8
 RESOLUTIONS = ((848, 480), (640, 480))
@@ -114,6 +117,10 @@ def table(label: str, name: str, first: float, steps: dict[str, list[float]], re
     lines.append(f"  {'step':<14}{'median ms':>10}{'p95 ms':>10}")
     for step, values in steps.items():
         lines.append(f"  {step:<14}{np.median(values):>10.2f}{np.percentile(values, 95):>10.2f}")
+    if "total" in steps:
+        total = float(np.median(steps["total"]))
+        verdict = "within" if total <= TARGET_MS else "over"
+        lines.append(f"  median total {total:.2f} ms: {verdict} the {TARGET_MS:.0f} ms target")
     return "\n".join(lines)
 
 

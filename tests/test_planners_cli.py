@@ -67,6 +67,7 @@ def test_bench_planner_on_a_cloud(ridge_ply, capsys, monkeypatch):
         numba.set_num_threads(threads)
     out = capsys.readouterr().out
     assert "median ms" in out and "total" in out
+    assert "ms target" in out  # the verdict line, whatever it says on this machine
 
 
 def test_k_sweep_figure(ridge_ply, tmp_path):
