@@ -131,8 +131,12 @@ def _knn(points, k, cell, max_radius, with_dist2, ranks, origin=None):
     if cells > MAX_GRID_CELLS:
         cell *= math.sqrt(cells / MAX_GRID_CELLS)
     grid = _grid(points, cell, lo)
-    kernel = _KERNELS[len(ranks) > 0, bool(_in_cell_order(grid[1]))]
-    return kernel(points, k, cell, lo, max_radius, with_dist2, ranks, *grid)
+    # a None is a type of its own to numba: the search is compiled apart for sorted rows
+    # (``ranks`` None) and for points in cell order (``window`` None, no index read); as
+    # run-time flags these cost 2 ms of 12 (measured)
+    window = None if _in_cell_order(grid[1]) else grid[1]
+    ranks = ranks if len(ranks) else None
+    return _knn_kernel(points, k, cell, lo, max_radius, with_dist2, ranks, grid, window)
 
 
 @nb.njit(cache=True)
@@ -233,35 +237,9 @@ def _in_cell_order(members):  # pragma: no cover - compiled
     return True
 
 
-# The search specialised, at compile time, on ``grouped`` (ranks given) and ``direct`` (the
-# points in cell order, no index read): as run-time flags they cost 2 ms of 12 (measured).
 @nb.njit(cache=True)
-def _knn_sorted(points, k, cell, origin, max_radius, with_dist2, ranks, *grid):  # pragma: no cover
-    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, False, False)
-
-
-@nb.njit(cache=True)
-def _knn_sorted_direct(
-    points, k, cell, origin, max_radius, with_dist2, ranks, *grid
-):  # pragma: no cover - compiled
-    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, False, True)
-
-
-@nb.njit(cache=True)
-def _knn_grouped(points, k, cell, origin, max_radius, with_dist2, ranks, *grid):  # pragma: no cover
-    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, True, False)
-
-
-@nb.njit(cache=True)
-def _knn_grouped_direct(
-    points, k, cell, origin, max_radius, with_dist2, ranks, *grid
-):  # pragma: no cover - compiled
-    return _knn_body(points, k, cell, origin, max_radius, with_dist2, ranks, grid, True, True)
-
-
-@nb.njit(cache=True, inline="always")
-def _knn_body(
-    points, k, cell, origin, max_radius, with_dist2, ranks, grid, grouped, direct
+def _knn_kernel(
+    points, k, cell, origin, max_radius, with_dist2, ranks, grid, window
 ):  # pragma: no cover - compiled
     m = points.shape[0]
     start, members, ci, cj, nx, ny = grid
@@ -285,18 +263,18 @@ def _knn_body(
     tau = max_r2
     for p in range(m):
         t2 = min(tau, max_r2)
-        n = _window(points, p, r0, t2, start, members, direct, ci, cj, nx, ny, near_d, near_i)
+        n = _window(points, p, r0, t2, start, window, ci, cj, nx, ny, near_d, near_i)
         if n < k and t2 < max_r2:  # the guess was too small: every window candidate
             t2 = max_r2
-            n = _window(points, p, r0, t2, start, members, direct, ci, cj, nx, ny, near_d, near_i)
-        _bucket_sort(near_d, near_i, n, t2, sort_d, sort_i, buckets, counts, k, ranks, grouped)
+            n = _window(points, p, r0, t2, start, window, ci, cj, nx, ny, near_d, near_i)
+        _bucket_sort(near_d, near_i, n, t2, sort_d, sort_i, buckets, counts, k, ranks)
         found = min(n, k)
         border = _border(points[p, 0], points[p, 1], ci[p], cj[p], r0, cell, origin)
         if not ((found == k and sort_d[k - 1] < border * border) or border >= max_radius):
             # near a hole or the outline: the k nearest of the window, merged with the ring
             # of cells one farther out (the k nearest of the larger window); the merge
             # wants them sorted
-            if grouped:
+            if ranks is not None:
                 _insertion_sort(sort_d, sort_i, 0, found)
             for t in range(found):
                 ring_i[t] = sort_i[t]
@@ -339,10 +317,9 @@ def _knn_body(
 
 
 @nb.njit(cache=True, inline="always")
-def _window(
-    points, p, r0, t2, start, members, direct, ci, cj, nx, ny, out_d, out_i
-):  # pragma: no cover
-    if direct:
+def _window(points, p, r0, t2, start, members, ci, cj, nx, ny, out_d, out_i):  # pragma: no cover
+    """:func:`_gather`, or :func:`_gather_direct` where ``members`` is None (compiled apart)."""
+    if members is None:
         return _gather_direct(points, p, r0, t2, start, ci, cj, nx, ny, out_d, out_i)
     return _gather(points, p, r0, t2, start, members, ci, cj, nx, ny, out_d, out_i)
 
@@ -414,11 +391,9 @@ def _bucket(d, scale):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
-def _bucket_sort(
-    d, q, n, top, out_d, out_q, buckets, counts, k, ranks, grouped
-):  # pragma: no cover - compiled
+def _bucket_sort(d, q, n, top, out_d, out_q, buckets, counts, k, ranks):  # pragma: no cover
     """Sort ``(d, q)[:n]`` (``d`` in ``[0, top]``) into ``out`` by buckets, then finish by
-    insertion: the first ``k`` entirely, or (``grouped``) only the bucket holding each rank
+    insertion: the first ``k`` entirely (``ranks`` None), or only the bucket holding each rank
     of ``ranks`` (see :func:`knn_index`)."""
     counts[:] = 0
     scale = _BUCKETS / top if top > 0 else 0.0
@@ -432,7 +407,7 @@ def _bucket_sort(
         pos = counts[buckets[a]]
         counts[buckets[a]] = pos + 1
         out_d[pos], out_q[pos] = d[a], q[a]
-    if not grouped:
+    if ranks is None:
         # what follows the bucket of the k-th is farther than the first k, and never read
         end = min(n, k)
         if end > 0:
@@ -543,11 +518,3 @@ def _query_kernel(points, queries, k, cell, origin, max_radius):  # pragma: no c
             dist2[u],
         )
     return index, dist2
-
-
-_KERNELS = {  # (grouped, direct)
-    (False, False): _knn_sorted,
-    (False, True): _knn_sorted_direct,
-    (True, False): _knn_grouped,
-    (True, True): _knn_grouped_direct,
-}
