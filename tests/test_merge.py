@@ -104,5 +104,7 @@ def test_tries_of_another_mujoco_are_not_added_to_a_run(parts, tmp_path, capsys)
     assert _reproduce("5", tmp_path / "new", "--merge-from", str(old)) == 2
     assert "made under MuJoCo 0.0.1" in capsys.readouterr().err
     assert _reproduce("5", old) == 2  # resuming it here
-    assert 'pip install -e . "mujoco==0.0.1"' in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # towelsim pins its MuJoCo, so the other one comes with the revision that made the run
+    assert 'pip install -e . "mujoco==0.0.1" in a checkout of' in err
     assert _reproduce("5", old, "--report") == 0  # reading it back runs nothing

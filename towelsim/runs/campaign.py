@@ -91,10 +91,11 @@ def check_mujoco(run_dir: Path, saved: dict) -> None:
 
     began = recorded_mujoco(saved)
     if began and began != mujoco.__version__:
+        hint = install_hint(began, saved.get("git_revision"))
         raise ConfigError(
             f"{run_dir} was made under MuJoCo {began}, and this is MuJoCo {mujoco.__version__}; "
-            f"to resume it, use the same MuJoCo ({install_hint(began)}), or choose another "
-            "--out for a run under this one"
+            f"to resume it, use the same MuJoCo ({hint}), or choose another --out for a run "
+            "under this one"
         )
 
 
@@ -103,10 +104,14 @@ def recorded_mujoco(saved: dict) -> str | None:
     return (saved.get("versions") or {}).get("mujoco")
 
 
-def install_hint(version: str) -> str:
-    """How to get a MuJoCo version: in one pip command with towelsim, so that pip also
-    picks the dm-control that goes with it (a newer dm-control may require a newer MuJoCo)."""
-    return f'pip install -e . "mujoco=={version}" in a checkout, or towelsim "mujoco=={version}"'
+def install_hint(version: str, revision: str | None = None) -> str:
+    """How to get a MuJoCo version. towelsim pins the MuJoCo its tests and runs come from
+    (``pyproject.toml``), so another one is installed in a checkout of a towelsim revision
+    that allows it, such as the one that made the run (``revision``, from ``run.json``),
+    in one pip command with towelsim, so that pip also picks the dm-control that goes with
+    it (a newer dm-control may require a newer MuJoCo)."""
+    where = f"towelsim {revision}" if revision else "the towelsim revision that made it"
+    return f'pip install -e . "mujoco=={version}" in a checkout of {where}'
 
 
 def same_identity(saved: dict | None, ident: dict) -> bool:

@@ -157,7 +157,7 @@ def _same_mujoco(source: Path, theirs: dict, ours: dict) -> None:
         raise ConfigError(
             f"{source} was made under MuJoCo {a}, and this run under MuJoCo {b}; a run's tries "
             f"all come from one MuJoCo: merge it into a run made under MuJoCo {a} "
-            f"({install_hint(a)})"
+            f"({install_hint(a, theirs.get('git_revision'))})"
         )
 
 

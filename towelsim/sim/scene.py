@@ -745,6 +745,7 @@ def _signature_mismatch(path, saved: str, ours: str) -> str:
         return (
             f"{path}: saved under MuJoCo {old.get('mujoco')}, and this is MuJoCo "
             f"{new['mujoco']}; a saved state loads only under the MuJoCo that wrote it "
-            f'(to go on from it: pip install -e . "mujoco=={old.get("mujoco")}")'
+            f'(to go on from it: pip install -e . "mujoco=={old.get("mujoco")}" in a checkout '
+            "of the towelsim revision that saved it; this one pins its MuJoCo)"
         )
     return f"{path}: saved for another scene ({saved}), not {ours}"
