@@ -75,3 +75,28 @@ def test_a_pile_saved_and_loaded_drops_its_next_towel_as_the_pile_in_memory(tmp_
         scene.park(0)
         scene.drop_all()
     np.testing.assert_array_equal(kept.vertices(0), loaded.vertices(0))
+
+
+@pytest.mark.parametrize("intersection_free", [True, False])
+def test_a_hung_towel_drops_from_a_shape_the_drop_contact_admits(intersection_free, caplog):
+    """Hung under the constraint contact, this 3 cm towel folds through itself, and the
+    intersection-free drop cannot start from its shape: the continuous collision check
+    stalls from the first step (a hung 5-towel basket pile of this seed then lost vertices
+    out of the scene). Hung under the drop's own contact (the default), it drops."""
+    import logging
+
+    from towelsim.sim import mujoco_log
+    from towelsim.sim.scene import TowelScene
+
+    hang = HangConfig(intersection_free=intersection_free)
+    cfg = get_preset("fast").scene_config(
+        scene="basket", towel="towel", num_towels=1, seed=296076971, hang=hang
+    )
+    scene = TowelScene(cfg)
+    pose = scene.drop_pose(0)
+    with caplog.at_level(logging.WARNING, logger=mujoco_log.LOGGER.name):
+        with scene.intersection_free():
+            scene.place(0, pose)
+            scene.step(10)
+    stalled = sum("CCD stalled" in r.getMessage() for r in caplog.records)
+    assert (stalled == 0) if intersection_free else (stalled >= 9)

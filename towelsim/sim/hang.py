@@ -7,8 +7,8 @@ itself, not drawn: a towel hanging from a corner falls as a curtain that buckles
 lands, one held by its middle folds over its own holding point.
 
 Each towel of a pile is hung in a one-towel copy of the scene's model (the same towel
-kind, mesh and solver, nothing else to collide with: the pile is not stepped while a towel
-hangs). It starts from today's isometric pre-deformation (:mod:`towelsim.sim.crumple`),
+kind, mesh, solver and contact as the drop, nothing else to collide with: the pile is not
+stepped while a towel hangs). It starts from today's isometric pre-deformation (:mod:`towelsim.sim.crumple`),
 turned so that its held vertex is on top and the rest of it hangs below, tilted by a
 seeded angle out of the vertical so that it swings; the held vertex is kept in place after
 every step until every vertex is at rest (or ``max_time``). The hanging shape, turned about
@@ -21,6 +21,7 @@ the same pile bit for bit (MuJoCo is deterministic on one machine).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 
@@ -45,6 +46,13 @@ class HangConfig:
         clearance: how far above the support the towel hangs at its lowest (m): the held
             vertex is this, plus the towel's diagonal stretched by 10 %, above it, so a
             towel hanging from any vertex touches nothing.
+        intersection_free: hang under the contact the towels drop under (MuJoCo's
+            intersection-free contact where ``PhysicsConfig.intersection_free_drop`` is
+            set), so that the drop starts from a shape its contact admits. Hung under the
+            constraint contact instead, the 3 cm towel folds through itself (layers
+            0.6 mm apart where two contact radii make 4 mm), and the intersection-free drop
+            of such a shape stalls from its first step (its continuous collision check
+            finds no feasible advance) until vertices leave the scene.
     """
 
     max_time: float = 3.0
@@ -53,6 +61,7 @@ class HangConfig:
     min_time: float = 0.5
     max_tilt: float = 0.5
     clearance: float = 0.05
+    intersection_free: bool = True
 
     def validate(self) -> None:
         if not 0 < self.min_time <= self.max_time:
@@ -114,7 +123,9 @@ class Hanger:
         s.hold(0, held)
         try:
             h = self.hang
-            s.run_until_still(h.speed, h.window, h.min_time, h.max_time, towels=[0])
+            contact = s.intersection_free() if h.intersection_free else contextlib.nullcontext()
+            with contact:
+                s.run_until_still(h.speed, h.window, h.min_time, h.max_time, towels=[0])
             return s.vertices(0) - s.vertices(0)[held]
         finally:
             s.hold(0, None)

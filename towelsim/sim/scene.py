@@ -628,7 +628,7 @@ class TowelScene:
         s = self.cfg.settle
         self.set_sleep(False)
         bar = _progress(progress, total=len(self.towels), desc="dropping", unit="towel")
-        with self._contact_for_drops():
+        with self.intersection_free():
             for i in range(len(self.towels)):
                 if i in self.in_pile:
                     continue
@@ -642,8 +642,10 @@ class TowelScene:
         bar.close()
 
     @contextlib.contextmanager
-    def _contact_for_drops(self):
-        """Intersection-free contact (``mjENBL_IPC``) while the towels drop, if configured."""
+    def intersection_free(self):
+        """Intersection-free contact (``mjENBL_IPC``) inside the block, if configured
+        (``PhysicsConfig.intersection_free_drop``): the towels' drops, and their hanging
+        (``towelsim.sim.hang``), so a hung shape is one the drop's contact can start from."""
         bit = int(mujoco.mjtEnableBit.mjENBL_IPC)
         if not self.cfg.physics.intersection_free_drop:
             yield
