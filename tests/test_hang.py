@@ -79,10 +79,11 @@ def test_a_pile_saved_and_loaded_drops_its_next_towel_as_the_pile_in_memory(tmp_
 
 @pytest.mark.parametrize("intersection_free", [True, False])
 def test_a_hung_towel_drops_from_a_shape_the_drop_contact_admits(intersection_free, caplog):
-    """Hung under the constraint contact, this 3 cm towel folds through itself, and the
-    intersection-free drop cannot start from its shape: the continuous collision check
-    stalls from the first step (a hung 5-towel basket pile of this seed then lost vertices
-    out of the scene). Hung under the drop's own contact (the default), it drops."""
+    """Hung under the constraint contact, this 3 cm towel rests with layers of itself 0.6 mm
+    apart, and the intersection-free drop cannot start from its shape: the continuous
+    collision check stalls from the first step (a hung 5-towel basket pile of this seed
+    then lost vertices out of the scene). Hung under the drop's own contact (the default),
+    it drops."""
     import logging
 
     from towelsim.sim import mujoco_log

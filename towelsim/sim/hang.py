@@ -8,12 +8,13 @@ lands, one held by its middle folds over its own holding point.
 
 Each towel of a pile is hung in a one-towel copy of the scene's model (the same towel
 kind, mesh, solver and contact as the drop, nothing else to collide with: the pile is not
-stepped while a towel hangs). It starts from today's isometric pre-deformation (:mod:`towelsim.sim.crumple`),
-turned so that its held vertex is on top and the rest of it hangs below, tilted by a
-seeded angle out of the vertical so that it swings; the held vertex is kept in place after
-every step until every vertex is at rest (or ``max_time``). The hanging shape, turned about
-the vertical by a seeded yaw, is what :meth:`towelsim.sim.scene.TowelScene.drop_pose`
-releases over the pile, its lowest point ``drop_clearance`` above the pile's top.
+stepped while a towel hangs). It starts from today's isometric pre-deformation
+(:mod:`towelsim.sim.crumple`), turned so that its held vertex is on top and the rest of it
+hangs below, tilted by a seeded angle out of the vertical so that it swings; the held
+vertex is kept in place after every step until every vertex is at rest (or ``max_time``).
+The hanging shape, turned about the vertical by a seeded yaw, is what
+:meth:`towelsim.sim.scene.TowelScene.drop_pose` releases over the pile, its lowest point
+``drop_clearance`` above the pile's top.
 
 The held vertex, the tilt and the yaw come from the pile's one generator, so a seed gives
 the same pile bit for bit (MuJoCo is deterministic on one machine).
@@ -49,10 +50,11 @@ class HangConfig:
         intersection_free: hang under the contact the towels drop under (MuJoCo's
             intersection-free contact where ``PhysicsConfig.intersection_free_drop`` is
             set), so that the drop starts from a shape its contact admits. Hung under the
-            constraint contact instead, the 3 cm towel folds through itself (layers
-            0.6 mm apart where two contact radii make 4 mm), and the intersection-free drop
-            of such a shape stalls from its first step (its continuous collision check
-            finds no feasible advance) until vertices leave the scene.
+            constraint contact instead, a 3 cm towel can come to rest with layers of
+            itself 0.6 mm apart (two contact radii make 4 mm), a shape the
+            intersection-free drop cannot start from: its continuous collision check
+            finds no feasible advance from the first step on, and a hung 3 cm basket
+            pile lost vertices out of the scene.
     """
 
     max_time: float = 3.0
