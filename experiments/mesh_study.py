@@ -7,6 +7,8 @@ Figure 7 failure). This study measures that: the same seeded small piles, built 
 spacing, picked with the same planner and physics preset; per try it records GN, the failure
 class and the pad opening at the end of the close (a few millimetres when cloth is pinched
 between the pads, the finger stop of 0.5 mm when the pads met through or past the cloth).
+Under the ``pinch`` grasp model (the default) the pads close to their stop either way, and
+the measure is the failure class: ``empty_grasp`` when no cloth lay between them.
 
     MUJOCO_GL=egl python -m towelsim.experiments.mesh_study --spacing 0.03 0.02 0.015 \\
         --towels 3 --seeds 0 1 2 3 4 --tries 3 --out experiments/results/mesh_study
@@ -113,13 +115,15 @@ def done_piles(path: Path) -> set[tuple[float, int]]:
 
 
 def summary(rows: list[dict]) -> str:
-    """A markdown table per spacing: GN shares, success with its interval, pinch, speed."""
+    """A markdown table per spacing: GN shares, tries whose pads closed on no cloth
+    (``empty_grasp``), success with its interval, pinch, speed."""
     from towelsim.reporting.stats import wilson
 
     lines = [
-        "| mesh spacing | tries | GN = 0/1/2+ | success (GN = 1), Wilson 95 % | "
-        "opening after close, median (mm) | tries with > 2 mm pinched | median try (s) |",
-        "|---|---|---|---|---|---|---|",
+        "| mesh spacing | tries | GN = 0/1/2+ | closed on no cloth | "
+        "success (GN = 1), Wilson 95 % | opening after close, median (mm) | "
+        "tries with > 2 mm pinched | median try (s) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for spacing in sorted({r["spacing"] for r in rows}, reverse=True):
         sub = [r for r in rows if r["spacing"] == spacing]
@@ -127,8 +131,9 @@ def summary(rows: list[dict]) -> str:
         openings = [r["opening_after_close_mm"] for r in sub if r["opening_after_close_mm"]]
         held = sum(o > 2.0 for o in openings)
         median_open = f"{np.median(openings):.1f}" if openings else "–"
+        empty = sum(r["failure"] == "empty_grasp" for r in sub)
         lines.append(
-            f"| {spacing * 1e3:.0f} mm | {len(sub)} | {gn[0]}/{gn[1]}/{gn[2]} | "
+            f"| {spacing * 1e3:.0f} mm | {len(sub)} | {gn[0]}/{gn[1]}/{gn[2]} | {empty} | "
             f"{wilson(gn[1], len(sub)).percent()} | {median_open} | {held}/{len(openings)} | "
             f"{np.median([r['wall_s'] for r in sub]):.1f} |"
         )

@@ -26,7 +26,8 @@ def test_done_piles_are_read_back_for_resume(tmp_path):
 
 def test_summary_counts_gn_columns_per_spacing():
     rows = [_row(0.03, 0, 1, 3.0), _row(0.03, 1, 0), _row(0.03, 2, 4), _row(0.015, 0, 0)]
+    rows[1]["failure"] = "empty_grasp"
     table = summary(rows).splitlines()
-    assert table[2].startswith("| 30 mm | 3 | 1/1/1 | 33.3%")
+    assert table[2].startswith("| 30 mm | 3 | 1/1/1 | 1 | 33.3%")
     assert "| 1/3 |" in table[2]  # one try with more than 2 mm between the pads
-    assert table[3].startswith("| 15 mm | 1 | 1/0/0 | 0.0%")
+    assert table[3].startswith("| 15 mm | 1 | 1/0/0 | 0 | 0.0%")
