@@ -155,6 +155,23 @@ def test_a_run_refuses_to_resume_under_a_changed_preset(tmp_path, monkeypatch):
         campaign.claim_run_dir(tmp_path, campaign.identity("reproduce", specs), {})
 
 
+def test_a_run_refuses_to_resume_under_another_mujoco_and_names_its_revision(tmp_path):
+    """The refusal says which MuJoCo made the run and in which towelsim revision to get it."""
+    import mujoco
+
+    from towelsim.errors import ConfigError
+    from towelsim.runs import campaign
+
+    made = {"versions": {"mujoco": "0.0.1"}, "git_revision": "53fdc384b2ab"}
+    with pytest.raises(ConfigError, match="made under MuJoCo 0.0.1") as err:
+        campaign.check_mujoco(tmp_path, made)
+    assert 'pip install -e . "mujoco==0.0.1" in a checkout of towelsim 53fdc384b2ab' in str(
+        err.value
+    )
+    campaign.check_mujoco(tmp_path, {"versions": {"mujoco": mujoco.__version__}})
+    campaign.check_mujoco(tmp_path, {})  # a run from before the record passes
+
+
 def test_a_run_resumes_whatever_order_its_experiments_were_listed_in(tmp_path):
     """Runs started before the experiment-by-experiment order still resume; a changed
     experiment is still refused."""

@@ -43,3 +43,14 @@ class RunStopped(TowelsimError):
     The experiment it names is checkpointed after its last finished try; the same command
     resumes it.
     """
+
+
+def install_hint(version: str, revision: str | None = None) -> str:
+    """How to get MuJoCo ``version`` back, for the messages that refuse a run, a merge or a
+    saved state made under another MuJoCo. towelsim pins the MuJoCo its tests and runs come
+    from (``pyproject.toml``), so another one is installed in a checkout of a towelsim
+    revision that allows it, such as the one that made the run (``revision``, from
+    ``run.json``), in one pip command with towelsim, so that pip also picks the dm-control
+    that goes with it (a newer dm-control may require a newer MuJoCo)."""
+    where = f"towelsim {revision}" if revision else "the towelsim revision that made it"
+    return f'pip install -e . "mujoco=={version}" in a checkout of {where}'

@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from towelsim.errors import ConfigError, RunStopped
+from towelsim.errors import ConfigError, RunStopped, install_hint
 from towelsim.runs import checkpoint, piles, runfiles
 from towelsim.runs.executors import run_all
 from towelsim.runs.experiment import LOG, ExperimentResult, experiment_dir
@@ -102,16 +102,6 @@ def check_mujoco(run_dir: Path, saved: dict) -> None:
 def recorded_mujoco(saved: dict) -> str | None:
     """The MuJoCo version a ``run.json`` records (``None`` for a run from before the record)."""
     return (saved.get("versions") or {}).get("mujoco")
-
-
-def install_hint(version: str, revision: str | None = None) -> str:
-    """How to get a MuJoCo version. towelsim pins the MuJoCo its tests and runs come from
-    (``pyproject.toml``), so another one is installed in a checkout of a towelsim revision
-    that allows it, such as the one that made the run (``revision``, from ``run.json``),
-    in one pip command with towelsim, so that pip also picks the dm-control that goes with
-    it (a newer dm-control may require a newer MuJoCo)."""
-    where = f"towelsim {revision}" if revision else "the towelsim revision that made it"
-    return f'pip install -e . "mujoco=={version}" in a checkout of {where}'
 
 
 def same_identity(saved: dict | None, ident: dict) -> bool:

@@ -32,9 +32,9 @@ import json
 import shutil
 from pathlib import Path
 
-from towelsim.errors import ConfigError
+from towelsim.errors import ConfigError, install_hint
 from towelsim.runs import checkpoint, runfiles
-from towelsim.runs.campaign import RUN_FILE, claim_run_dir, install_hint, recorded_mujoco
+from towelsim.runs.campaign import RUN_FILE, claim_run_dir, recorded_mujoco
 from towelsim.runs.experiment import LOG
 from towelsim.runs.study import ExperimentSpec, experiment_key
 

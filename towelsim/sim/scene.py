@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from towelsim.assets import asset_path
-from towelsim.errors import ConfigError
+from towelsim.errors import ConfigError, install_hint
 from towelsim.sim.crumple import CrumpleConfig, crumple, yaw_rotation
 from towelsim.sim.hang import HangConfig, Hanger, hanging_start
 from towelsim.sim.layouts import Layout, get_layout
@@ -747,7 +747,6 @@ def _signature_mismatch(path, saved: str, ours: str) -> str:
         return (
             f"{path}: saved under MuJoCo {old.get('mujoco')}, and this is MuJoCo "
             f"{new['mujoco']}; a saved state loads only under the MuJoCo that wrote it "
-            f'(to go on from it: pip install -e . "mujoco=={old.get("mujoco")}" in a checkout '
-            "of the towelsim revision that saved it; this one pins its MuJoCo)"
+            f"(to go on from it: {install_hint(old.get('mujoco'))}; this one pins its MuJoCo)"
         )
     return f"{path}: saved for another scene ({saved}), not {ours}"
