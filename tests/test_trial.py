@@ -98,3 +98,34 @@ def test_replans_are_counted_in_the_reports_and_old_records_count_none():
     counts = replan_counts(records)
     assert counts == {"tries": 2, "grasps": 3}
     assert replans_text(counts).startswith("2 tries replanned")
+
+
+class WarningPicker(FencedPicker):
+    """Executes every grasp; MuJoCo warns ``inertia`` twice during the pick."""
+
+    def __init__(self, scene):
+        super().__init__(fence=-np.inf)
+        self.scene = scene
+
+    def pick(self, position, approach, closing, width):
+        import mujoco
+
+        self.scene.data.warning[mujoco.mjtWarning.mjWARN_INERTIA].number += 2
+        return super().pick(position, approach, closing, width)
+
+
+def test_mujoco_warnings_raised_during_a_try_are_counted_in_its_record_and_the_reports(
+    flat_towel,
+):
+    from towelsim.reporting.tally import warning_counts, warnings_text
+
+    trial = runner(flat_towel, WarningPicker(flat_towel))
+    warned = trial.one_try(0)  # the counter already stood at any earlier warnings
+    quiet = runner(flat_towel, FencedPicker(fence=-np.inf)).one_try(1)
+    assert warned.mujoco_warnings == {"inertia": 2} and quiet.mujoco_warnings == {}
+    records = [warned.__dict__, quiet.__dict__, {}]  # {}: before the field
+    counts = warning_counts(records)
+    assert counts == {"recorded": 2, "tries": 1, "warnings": {"inertia": 2}}
+    assert warnings_text(counts).startswith("1 of 2 tries raised MuJoCo warnings")
+    assert "not recorded" in warnings_text(warning_counts([{}]))
+    trial.camera.close()

@@ -146,7 +146,14 @@ def comparison(cfg, results) -> dict:
     """Each planner's rate and GN shares; every pairwise difference, paired by pile."""
     from towelsim.reporting import report
     from towelsim.reporting.stats import unpaired_difference, wilson
-    from towelsim.reporting.tally import failure_counts, gn_counts, replan_counts, timings, total
+    from towelsim.reporting.tally import (
+        failure_counts,
+        gn_counts,
+        replan_counts,
+        timings,
+        total,
+        warning_counts,
+    )
 
     rows = []
     for planner in cfg.planners:
@@ -168,6 +175,7 @@ def comparison(cfg, results) -> dict:
                 "refills": sum(res.refills for res in mine),
                 "failures": failure_counts(records),
                 "replans": replan_counts(records),
+                "mujoco_warnings": warning_counts(records),
                 "timings": timings(records),
             }
         )
@@ -191,7 +199,7 @@ def comparison(cfg, results) -> dict:
 
 
 def markdown(data: dict) -> str:
-    from towelsim.reporting.tally import replans_text
+    from towelsim.reporting.tally import replans_text, warnings_text
 
     cfg, run = data["config"], data["run"]
     lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]
@@ -227,6 +235,11 @@ def markdown(data: dict) -> str:
     lines += [f"* {r['planner']}: {r['failures']}" for r in data["planners"]]
     lines += ["", "Replanning around unreachable grasps:", ""]
     lines += [f"* {r['planner']}: {replans_text(r['replans'])}" for r in data["planners"]]
+    if all("mujoco_warnings" in r for r in data["planners"]):  # absent in older reports
+        lines += ["", "MuJoCo warnings:", ""]
+        lines += [
+            f"* {r['planner']}: {warnings_text(r['mujoco_warnings'])}" for r in data["planners"]
+        ]
     if data["errors"]:
         lines += ["", "Experiments that failed:", ""]
         lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]

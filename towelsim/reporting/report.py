@@ -23,6 +23,8 @@ from towelsim.reporting.tally import (
     replan_counts,
     replans_text,
     total,
+    warning_counts,
+    warnings_text,
 )
 from towelsim.runs.experiment import ExperimentResult
 
@@ -127,6 +129,7 @@ def table_markdown(number: int, results: list[ExperimentResult], paper, notes: l
         records = [r for res in results for r in res.records]
         lines.append(f"* failure classes: {classes_text(failure_counts(records))}")
         lines.append(f"* {replans_text(replan_counts(records))}")
+        lines.append(f"* {warnings_text(warning_counts(records))}")
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -11,6 +11,8 @@ from towelsim.reporting.tally import (
     replans_text,
     timings,
     total,
+    warning_counts,
+    warnings_text,
 )
 from towelsim.runs.run_info import now
 
@@ -33,6 +35,7 @@ def summary_data(cfg, outcome, arms: dict[str, int], papers: dict, meta: dict, f
         "tables": tables,
         "failures": failure_counts(records),
         "replans": replan_counts(records),
+        "mujoco_warnings": warning_counts(records),
         "timings": timings(records),
         "errors": outcome.errors,
         "figures": list(figures),
@@ -156,6 +159,8 @@ def summary_markdown(data: dict) -> str:
     lines += ["## Failure classes and speed", ""]
     lines.append(f"* failure classes: {report.classes_text(data['failures'])}")
     lines.append(f"* {replans_text(data['replans'])}")
+    if "mujoco_warnings" in data:  # absent in summaries written before the count
+        lines.append(f"* {warnings_text(data['mujoco_warnings'])}")
     lines += _timing_lines(data)
     if data["errors"]:
         lines += ["", "## Experiments that failed", ""]

@@ -64,6 +64,31 @@ def replans_text(counts: dict[str, int]) -> str:
     )
 
 
+def warning_counts(records: list[dict]) -> dict:
+    """Tries during which MuJoCo raised a warning that does not reset a try, and the
+    warnings by name (``TryRecord.mujoco_warnings``); ``recorded`` is how many of the
+    records carry the field (records older than it say nothing either way)."""
+    recorded = [r["mujoco_warnings"] for r in records if "mujoco_warnings" in r]
+    by_name: collections.Counter = collections.Counter()
+    for warnings in recorded:
+        by_name.update(warnings)
+    return {
+        "recorded": len(recorded),
+        "tries": sum(bool(w) for w in recorded),
+        "warnings": dict(sorted(by_name.items())),
+    }
+
+
+def warnings_text(counts: dict) -> str:
+    if not counts.get("recorded"):
+        return "MuJoCo's non-fatal warnings: not recorded (tries logged before the count)"
+    names = ", ".join(f"{k} {v}" for k, v in counts["warnings"].items()) or "none"
+    return (
+        f"{counts['tries']} of {counts['recorded']} tries raised MuJoCo warnings that do "
+        f"not reset a try ({names}; `towelsim.sim.stability.COUNTED_WARNINGS`)"
+    )
+
+
 def timings(records: list[dict]) -> dict[str, float]:
     """Median wall seconds per try and median planner latency (ms)."""
     if not records:

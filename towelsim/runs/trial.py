@@ -32,6 +32,7 @@ from towelsim.robot.outcome import Failure
 from towelsim.runs.replan import ReplanConfig, without_axis
 from towelsim.sensing.outputs import jsonable
 from towelsim.sensing.sensor import D435, D435Config
+from towelsim.sim import stability
 from towelsim.sim.scene import TowelScene
 
 
@@ -67,6 +68,9 @@ class TryRecord:
     dragged: list[int] = dataclasses.field(default_factory=list)
     #: towels that slipped out of the pinch: time, towel, load and capacity (N) then
     slips: list[dict] = dataclasses.field(default_factory=list)
+    #: MuJoCo warnings raised during the try that do not reset it, by name and count
+    #: (``towelsim.sim.stability.COUNTED_WARNINGS``; absent in older records)
+    mujoco_warnings: dict[str, int] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), default=jsonable)
@@ -118,6 +122,7 @@ class PickTry:
         self.plan_ms = 0.0
         self.towels_before = len(scene.in_pile)
         self.started = time.perf_counter()
+        self.warnings_before = stability.counted_warnings(scene.data)
         self.record: TryRecord | None = None
 
     @property
@@ -180,6 +185,7 @@ class PickTry:
             held=result.held,
             dragged=result.dragged,
             slips=[r for r in result.releases if r["bindings_left"] == 0],
+            mujoco_warnings=stability.warnings_since(self.scene.data, self.warnings_before),
         )
         return self.record
 

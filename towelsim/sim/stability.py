@@ -22,6 +22,29 @@ FATAL_WARNINGS = {
     mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer full",
 }
 
+#: MuJoCo warnings that leave the state usable but mark steps as less accurate: counted
+#: per try (``TryRecord.mujoco_warnings``) so a result shows how often they came, never a
+#: reset. ``inertia`` is raised when the mass-matrix solve did not converge ("Flex
+#: stiffness is too ill-conditioned": the CG solver's ``M + h^2 K`` solve hit its
+#: iteration cap) or the matrix is near singular; ``bad_ctrl`` when a control was not
+#: finite and was zeroed.
+COUNTED_WARNINGS = {
+    mujoco.mjtWarning.mjWARN_INERTIA: "inertia",
+    mujoco.mjtWarning.mjWARN_BADCTRL: "bad_ctrl",
+}
+
+
+def counted_warnings(data: mujoco.MjData) -> dict[str, int]:
+    """MuJoCo's running counts of the :data:`COUNTED_WARNINGS` in ``data``, by name."""
+    return {name: int(data.warning[w].number) for w, name in COUNTED_WARNINGS.items()}
+
+
+def warnings_since(data: mujoco.MjData, before: dict[str, int]) -> dict[str, int]:
+    """The counted warnings raised since ``before`` (from :func:`counted_warnings`),
+    only those that rose."""
+    now = counted_warnings(data)
+    return {name: n - before.get(name, 0) for name, n in now.items() if n > before.get(name, 0)}
+
 
 class StabilityMonitor:
     """Checks one ``MjData`` for signs of divergence.
