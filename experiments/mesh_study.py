@@ -5,10 +5,13 @@ A flex towel can only fold along its mesh edges, so a 3 cm mesh cannot form a 2 
 the pads of a 30 mm gripper then straddle a broad bump and close on air (the paper's
 Figure 7 failure). This study measures that: the same seeded small piles, built at each mesh
 spacing, picked with the same planner and physics preset; per try it records GN, the failure
-class and the pad opening at the end of the close (a few millimetres when cloth is pinched
-between the pads, the finger stop of 0.5 mm when the pads met through or past the cloth).
-Under the ``pinch`` grasp model (the default) the pads close to their stop either way, and
-the measure is the failure class: ``empty_grasp`` when no cloth lay between them.
+class, the grasp model, the towels caught between the pads at the close, and the pad
+opening at the end of the close. Under the ``contact`` model the opening tells whether
+cloth was caught (a few millimetres when cloth is pinched between the pads, the finger
+stop of 0.5 mm when the pads met through or past the cloth); under the ``pinch`` model
+(the default) the pads close to their stop either way, and the towels bound at the close
+(``TryRecord.captured``) tell it. Rows written before the grasp model was recorded are
+read as ``contact`` rows.
 
     MUJOCO_GL=egl python -m towelsim.experiments.mesh_study --spacing 0.03 0.02 0.015 \\
         --towels 3 --seeds 0 1 2 3 4 --tries 3 --out experiments/results/mesh_study
@@ -89,6 +92,8 @@ def pile_rows(args, spacing: float, seed: int) -> list[dict]:
                 "try": k,
                 "gn": record.gn,
                 "failure": record.failure,
+                "grasp_model": record.grasp_model,
+                "captured": record.captured,
                 "opening_after_close_mm": None
                 if probe.opening is None
                 else round(1e3 * probe.opening, 2),
@@ -114,27 +119,43 @@ def done_piles(path: Path) -> set[tuple[float, int]]:
     return keys
 
 
+def caught_cloth(row: dict) -> bool | None:
+    """Whether the pads caught cloth at the close: towels bound under the ``pinch`` model,
+    more than 2 mm between the pads under ``contact``; ``None`` when the close was not
+    reached (no grasp, unreachable)."""
+    if row.get("grasp_model", "contact") == "pinch":
+        return bool(row.get("captured"))
+    opening = row.get("opening_after_close_mm")
+    return None if opening is None else opening > 2.0
+
+
 def summary(rows: list[dict]) -> str:
     """A markdown table per spacing: GN shares, tries whose pads closed on no cloth
-    (``empty_grasp``), success with its interval, pinch, speed."""
+    (``empty_grasp``), success with its interval, cloth caught at the close, speed. The
+    median opening is over ``contact`` rows only: under ``pinch`` the pads close to their
+    stop whatever lies between them."""
     from towelsim.reporting.stats import wilson
 
     lines = [
         "| mesh spacing | tries | GN = 0/1/2+ | closed on no cloth | "
-        "success (GN = 1), Wilson 95 % | opening after close, median (mm) | "
-        "tries with > 2 mm pinched | median try (s) |",
+        "success (GN = 1), Wilson 95 % | opening after close, median (mm; contact) | "
+        "tries that caught cloth at the close | median try (s) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for spacing in sorted({r["spacing"] for r in rows}, reverse=True):
         sub = [r for r in rows if r["spacing"] == spacing]
         gn = [sum(min(r["gn"], 2) == g for r in sub) for g in (0, 1, 2)]
-        openings = [r["opening_after_close_mm"] for r in sub if r["opening_after_close_mm"]]
-        held = sum(o > 2.0 for o in openings)
+        openings = [
+            r["opening_after_close_mm"]
+            for r in sub
+            if r.get("grasp_model", "contact") == "contact" and r["opening_after_close_mm"]
+        ]
         median_open = f"{np.median(openings):.1f}" if openings else "–"
+        caught = [c for c in map(caught_cloth, sub) if c is not None]
         empty = sum(r["failure"] == "empty_grasp" for r in sub)
         lines.append(
             f"| {spacing * 1e3:.0f} mm | {len(sub)} | {gn[0]}/{gn[1]}/{gn[2]} | {empty} | "
-            f"{wilson(gn[1], len(sub)).percent()} | {median_open} | {held}/{len(openings)} | "
+            f"{wilson(gn[1], len(sub)).percent()} | {median_open} | {sum(caught)}/{len(caught)} | "
             f"{np.median([r['wall_s'] for r in sub]):.1f} |"
         )
     return "\n".join(lines) + "\n"

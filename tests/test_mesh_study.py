@@ -31,3 +31,13 @@ def test_summary_counts_gn_columns_per_spacing():
     assert table[2].startswith("| 30 mm | 3 | 1/1/1 | 1 | 33.3%")
     assert "| 1/3 |" in table[2]  # one try with more than 2 mm between the pads
     assert table[3].startswith("| 15 mm | 1 | 1/0/0 | 0 | 0.0%")
+
+
+def test_under_the_pinch_model_cloth_caught_is_read_from_the_bound_towels_not_the_opening():
+    rows = [_row(0.03, k, gn, opening=-0.8) for k, gn in enumerate([1, 0, 2])]
+    for row, captured in zip(rows, [[3], [], [1, 2]], strict=True):
+        row.update(grasp_model="pinch", captured=captured)
+    rows[1]["failure"] = "empty_grasp"
+    line = summary(rows).splitlines()[2]
+    assert line.startswith("| 30 mm | 3 | 1/1/1 | 1 | 33.3%")
+    assert "| – | 2/3 |" in line  # no contact rows for the opening; two tries caught cloth
