@@ -119,11 +119,16 @@ def done_piles(path: Path) -> set[tuple[float, int]]:
     return keys
 
 
+def _grasp_model(row: dict) -> str:
+    """The row's grasp model; rows written before it was recorded are ``contact`` rows."""
+    return row.get("grasp_model", "contact")
+
+
 def caught_cloth(row: dict) -> bool | None:
     """Whether the pads caught cloth at the close: towels bound under the ``pinch`` model,
     more than 2 mm between the pads under ``contact``; ``None`` when the close was not
     reached (no grasp, unreachable)."""
-    if row.get("grasp_model", "contact") == "pinch":
+    if _grasp_model(row) == "pinch":
         return bool(row.get("captured"))
     opening = row.get("opening_after_close_mm")
     return None if opening is None else opening > 2.0
@@ -148,7 +153,7 @@ def summary(rows: list[dict]) -> str:
         openings = [
             r["opening_after_close_mm"]
             for r in sub
-            if r.get("grasp_model", "contact") == "contact" and r["opening_after_close_mm"]
+            if _grasp_model(r) == "contact" and r["opening_after_close_mm"]
         ]
         median_open = f"{np.median(openings):.1f}" if openings else "–"
         caught = [c for c in map(caught_cloth, sub) if c is not None]

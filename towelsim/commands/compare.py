@@ -235,11 +235,8 @@ def markdown(data: dict) -> str:
     lines += [f"* {r['planner']}: {r['failures']}" for r in data["planners"]]
     lines += ["", "Replanning around unreachable grasps:", ""]
     lines += [f"* {r['planner']}: {replans_text(r['replans'])}" for r in data["planners"]]
-    if all("mujoco_warnings" in r for r in data["planners"]):  # absent in older reports
-        lines += ["", "MuJoCo warnings:", ""]
-        lines += [
-            f"* {r['planner']}: {warnings_text(r['mujoco_warnings'])}" for r in data["planners"]
-        ]
+    lines += ["", "MuJoCo warnings:", ""]
+    lines += [f"* {r['planner']}: {warnings_text(r['mujoco_warnings'])}" for r in data["planners"]]
     if data["errors"]:
         lines += ["", "Experiments that failed:", ""]
         lines += [f"* `{k}`: {v}" for k, v in data["errors"].items()]

@@ -159,8 +159,7 @@ def summary_markdown(data: dict) -> str:
     lines += ["## Failure classes and speed", ""]
     lines.append(f"* failure classes: {report.classes_text(data['failures'])}")
     lines.append(f"* {replans_text(data['replans'])}")
-    if "mujoco_warnings" in data:  # absent in summaries written before the count
-        lines.append(f"* {warnings_text(data['mujoco_warnings'])}")
+    lines.append(f"* {warnings_text(data['mujoco_warnings'])}")
     lines += _timing_lines(data)
     if data["errors"]:
         lines += ["", "## Experiments that failed", ""]

@@ -42,8 +42,8 @@ def counted_warnings(data: mujoco.MjData) -> dict[str, int]:
 def warnings_since(data: mujoco.MjData, before: dict[str, int]) -> dict[str, int]:
     """The counted warnings raised since ``before`` (from :func:`counted_warnings`),
     only those that rose."""
-    now = counted_warnings(data)
-    return {name: n - before.get(name, 0) for name, n in now.items() if n > before.get(name, 0)}
+    rises = {name: n - before.get(name, 0) for name, n in counted_warnings(data).items()}
+    return {name: rise for name, rise in rises.items() if rise > 0}
 
 
 class StabilityMonitor:
