@@ -19,6 +19,18 @@ cones, ``impratio`` 1, a 10 ms step, CG capped at 20 iterations), e.g. ``--fast 
 --reference coarse --lever pyramidal`` asks whether ``coarse`` with pyramidal cones
 measures what ``coarse`` does. Each row also says whether either try caught cloth (pinch
 model): tries that caught nothing under both agree trivially.
+
+``--releases DIR`` compares two MuJoCo releases instead of two presets (run it once under
+each, in two virtual environments, with the same DIR and arguments). Each pile is built
+once, by the first release to need it, and written as a *portable* pile
+(:mod:`towelsim.sim.portable`: joint positions and velocities, no plastic state);
+every release loads that file, times ``--rest-steps`` steps of the settled pile (the cost
+per step) and runs its chain of ``--tries`` tries from it, with the camera noise seeded
+by (pile, try), and writes ``DIR/mujoco-<version>.json``. Once two releases' files are in
+DIR it prints, per pile and try, both GN, and the agreement, GN shares and costs, and
+writes ``DIR/summary.json``. The first try of each pile is paired exactly (the same pile
+state, the same cloud, so the same planned grasp unless the renderer differs); later
+tries of a chain follow each release's own outcomes.
 """
 
 from __future__ import annotations
@@ -52,6 +64,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--lever", choices=sorted(LEVERS), default=None)
     parser.add_argument("--out", type=Path, default=None, help="write the rows as JSON here")
+    parser.add_argument(
+        "--releases",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="compare MuJoCo releases on the portable piles in DIR (run once per release)",
+    )
+    parser.add_argument(
+        "--mesh-spacing",
+        type=float,
+        default=None,
+        help="with --releases: the towel mesh (m) instead of the preset's",
+    )
+    parser.add_argument(
+        "--rest-steps",
+        type=int,
+        default=100,
+        help="with --releases: steps of each settled pile timed for the cost per step",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     from towelsim.sim import presets
 
     pin_one_core()
+    if args.releases is not None:
+        return releases(args)
     fast, ref = presets.get_preset(args.fast), presets.get_preset(args.reference)
     if args.lever is not None:
         fast = with_lever(fast, args.lever)
@@ -237,3 +270,211 @@ def _print_summary(summary: dict, fast: str, ref: str) -> None:
 
 def _fmt(shares: dict) -> str:
     return "/".join(f"{v:.0%}" for v in shares.values())
+
+
+# -- two MuJoCo releases on the same portable piles ---------------------------------------------
+def releases(args: argparse.Namespace) -> int:
+    """``--releases DIR``: this release's tries on the portable piles in DIR, then the
+    comparison with another release's file there, if one is."""
+    import dataclasses
+
+    import mujoco
+
+    from towelsim.sim import presets
+
+    preset = presets.get_preset(args.reference)
+    if args.mesh_spacing is not None:
+        preset = dataclasses.replace(
+            preset,
+            name=f"{preset.name}@{args.mesh_spacing * 1000:g}mm",
+            mesh_spacing=args.mesh_spacing,
+        )
+    out: Path = args.releases
+    out.mkdir(parents=True, exist_ok=True)
+    version = mujoco.__version__
+    print(
+        f"# towelsim bench agreement --releases: MuJoCo {version}, {preset.name}, {args.scene}, "
+        f"{args.towel}, {args.towels} towels, {args.piles} piles x {args.tries} tries"
+    )
+    print("pile | try | towels | GN | failure | caught | wall s | sim s")
+    rows, steps = [], []
+    for p in range(args.piles):
+        seed = args.seed + p
+        scene = _portable_pile(out, preset, args, seed)
+        steps.append(_time_steps(scene, args.rest_steps))
+        rows += _release_chain(scene, preset, args, seed)
+    record = {
+        "mujoco": version,
+        "preset": preset.name,
+        "mesh_spacing": preset.mesh_spacing,
+        "args": {k: str(v) for k, v in vars(args).items() if k != "func"},
+        "step_s": steps,
+        "rows": rows,
+        "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+    (out / f"mujoco-{version}.json").write_text(json.dumps(record, indent=2) + "\n")
+    others = sorted(f for f in out.glob("mujoco-*.json") if f.name != f"mujoco-{version}.json")
+    if others:
+        summary = compare_releases(json.loads(others[-1].read_text()), record)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        _print_release_summary(summary)
+    return 0
+
+
+def _portable_pile(out: Path, preset, args, seed: int):
+    """The pile of ``seed``, loaded from its portable file (built and written first if
+    missing), so every release starts from the same geometry."""
+    from towelsim.sim.portable import load_geometry, save_geometry
+    from towelsim.sim.scene import TowelScene, make_pile
+
+    cfg = preset.scene_config(
+        scene=args.scene, towel=args.towel, num_towels=args.towels, seed=seed, robot=True
+    )
+    path = out / f"pile_{seed}.npz"
+    if not path.exists():
+        save_geometry(make_pile(cfg), path)
+    scene = TowelScene(cfg)
+    load_geometry(scene, path)
+    return scene
+
+
+def _time_steps(scene, n: int) -> float | None:
+    """Median wall time of one step of the settled pile as it is (s), over ``n`` steps
+    from a snapshot that is then restored."""
+    if n <= 0:
+        return None
+    start, times = scene.snapshot(), []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        scene.step(1)
+        times.append(time.perf_counter() - t0)
+    scene.restore(start)
+    return statistics.median(times)
+
+
+def _release_chain(scene, preset, args, seed: int) -> list[dict]:
+    rows = []
+    for k in range(args.tries):
+        if not scene.in_pile:
+            break
+        r = paired_try(scene, preset, args.planner, seed, k)
+        row = {
+            "pile": seed,
+            "try": k,
+            "towels": r.towels_before,
+            "gn": r.gn,
+            "failure": r.failure,
+            "caught": bool(r.captured or r.pinched_after_close),
+            "wall_s": r.wall_s,
+            "sim_s": r.sim_time_s,
+            "grasp": r.grasp,
+            "warnings": r.mujoco_warnings,
+        }
+        print(" | ".join(str(row[c]) for c in list(row)[:8]), flush=True)
+        row["phases"] = r.phase_wall_s
+        rows.append(row)
+    return rows
+
+
+def _grasp(row: dict) -> dict | None:
+    """The planned grasp of a row without the planner's timings."""
+    g = row.get("grasp")
+    return None if g is None else {k: v for k, v in g.items() if k != "timings_ms"}
+
+
+def _release(version: str) -> tuple[int, ...]:
+    return tuple(int(p) for p in version.split(".") if p.isdigit())
+
+
+def compare_releases(one: dict, other: dict) -> dict:
+    """Paired rows of two releases' records (matched by pile and try) and their agreement;
+    ``old`` is the earlier release."""
+    from towelsim.robot.outcome import gn_column
+
+    old, new = sorted((one, other), key=lambda r: _release(r["mujoco"]))
+    a = {(r["pile"], r["try"]): r for r in old["rows"]}
+    b = {(r["pile"], r["try"]): r for r in new["rows"]}
+    keys = sorted(set(a) & set(b))
+    first = [k for k in keys if k[1] == 0]
+
+    def agreement(ks) -> dict:
+        caught = [k for k in ks if a[k]["caught"] or b[k]["caught"]]
+        same = [gn_column(a[k]["gn"]) == gn_column(b[k]["gn"]) for k in ks]
+        same_caught = [gn_column(a[k]["gn"]) == gn_column(b[k]["gn"]) for k in caught]
+        return {
+            "tries": len(ks),
+            "identical_gn": sum(same) / len(same) if same else None,
+            "caught_either": len(caught),
+            "caught_both": sum(a[k]["caught"] and b[k]["caught"] for k in ks),
+            "identical_gn_caught": sum(same_caught) / len(same_caught) if same_caught else None,
+            "same_grasp": sum(_grasp(a[k]) == _grasp(b[k]) for k in ks),
+        }
+
+    def shares(rows: dict, ks) -> dict:
+        n = max(len(ks), 1)
+        caught = sum(rows[k]["caught"] for k in ks)
+        gn = {str(g): sum(gn_column(rows[k]["gn"]) == g for k in ks) for g in (0, 1, 2)}
+        return {"caught": caught, "gn": gn, "caught_share": caught / n}
+
+    def cost(rec: dict, ks) -> dict:
+        rows = {(r["pile"], r["try"]): r for r in rec["rows"]}
+        steps = [s for s in rec["step_s"] if s is not None]
+        sims = [rows[k]["wall_s"] / rows[k]["sim_s"] for k in ks if rows[k].get("sim_s")]
+        return {
+            "step_ms_median": round(1000 * statistics.median(steps), 2) if steps else None,
+            "try_s_median": round(statistics.median(rows[k]["wall_s"] for k in ks), 2)
+            if ks
+            else None,
+            "wall_per_sim_s_median": round(statistics.median(sims), 2) if sims else None,
+        }
+
+    return {
+        "old": old["mujoco"],
+        "new": new["mujoco"],
+        "preset": new["preset"],
+        "mesh_spacing": new["mesh_spacing"],
+        "all_tries": agreement(keys),
+        "first_tries": agreement(first),
+        "shares": {
+            old["mujoco"]: shares(a, keys),
+            new["mujoco"]: shares(b, keys),
+        },
+        "cost": {old["mujoco"]: cost(old, keys), new["mujoco"]: cost(new, keys)},
+        "pairs": [
+            {
+                "pile": k[0],
+                "try": k[1],
+                "gn_old": a[k]["gn"],
+                "gn_new": b[k]["gn"],
+                "caught_old": a[k]["caught"],
+                "caught_new": b[k]["caught"],
+            }
+            for k in keys
+        ],
+    }
+
+
+def _print_release_summary(s: dict) -> None:
+    for pair in s["pairs"]:
+        print(
+            f"pile {pair['pile']} try {pair['try']}: GN {pair['gn_old']} ({s['old']}) / "
+            f"{pair['gn_new']} ({s['new']}), caught {pair['caught_old']} / {pair['caught_new']}"
+        )
+    for name in ("first_tries", "all_tries"):
+        g = s[name]
+        if not g["tries"]:
+            continue
+        caught = g["identical_gn_caught"]
+        print(
+            f"{name.replace('_', ' ')}: {g['tries']} paired, identical GN {g['identical_gn']:.0%}"
+            f"; caught cloth under either release {g['caught_either']} (both "
+            f"{g['caught_both']}), identical GN among them "
+            f"{'-' if caught is None else f'{caught:.0%}'}; same planned grasp {g['same_grasp']}"
+        )
+    for version, sh in s["shares"].items():
+        c = s["cost"][version]
+        print(
+            f"MuJoCo {version}: caught {sh['caught']}, GN 0/1/2+ "
+            f"{'/'.join(str(v) for v in sh['gn'].values())}; step {c['step_ms_median']} ms, "
+            f"try {c['try_s_median']} s, wall per simulated s {c['wall_per_sim_s_median']}"
+        )

@@ -78,12 +78,11 @@ def test_a_pile_saved_and_loaded_drops_its_next_towel_as_the_pile_in_memory(tmp_
 
 
 @pytest.mark.parametrize("intersection_free", [True, False])
-def test_a_hung_towel_drops_from_a_shape_the_drop_contact_admits(intersection_free, caplog):
+def test_a_hung_towel_drops_whichever_contact_it_was_hung_under(intersection_free, caplog):
     """Hung under the constraint contact, this 3 cm towel rests with layers of itself 0.6 mm
-    apart, and the intersection-free drop cannot start from its shape: the continuous
-    collision check stalls from the first step (a hung 5-towel basket pile of this seed
-    then lost vertices out of the scene). Hung under the drop's own contact (the default),
-    it drops."""
+    apart. Under MuJoCo 4.1 the intersection-free drop could not start from that shape (the
+    continuous collision check stalled from the first step, and the towel stood still);
+    under 4.2 it drops from either shape, as from the one hung under the drop's contact."""
     import logging
 
     from towelsim.sim import mujoco_log
@@ -100,4 +99,5 @@ def test_a_hung_towel_drops_from_a_shape_the_drop_contact_admits(intersection_fr
             scene.place(0, pose)
             scene.step(10)
     stalled = sum("CCD stalled" in r.getMessage() for r in caplog.records)
-    assert (stalled == 0) if intersection_free else (stalled >= 9)
+    assert stalled == 0
+    assert np.abs(scene.data.qvel[scene.towels[0].dof]).max() > 0.5  # falling, not stuck

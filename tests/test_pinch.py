@@ -158,17 +158,43 @@ def test_two_towels_folded_together_lift_both():
     assert result.captured == [0, 1]
 
 
-def test_a_frictionless_pinch_drops_the_fold():
-    result = run_case("fold", PickConfig(pinch=PinchConfig(mu_pad=0.0, mu_cloth=0.0)))
+def _no_friction_in_the_hold(monkeypatch) -> None:
+    """The pads close with their own friction, but what they catch is held with Σμ = 0:
+    Coulomb's limit is zero, so the hold itself must let go."""
+    import towelsim.robot.pinch as pinch_module
+
+    real = pinch_module.stack_friction
+
+    def frictionless(*args, **kwargs):
+        return {towel: 0.0 for towel in real(*args, **kwargs)}
+
+    monkeypatch.setattr(pinch_module, "stack_friction", frictionless)
+
+
+def test_a_pinch_with_no_friction_lets_go_of_the_fold_it_caught(monkeypatch):
+    _no_friction_in_the_hold(monkeypatch)
+    result = run_case("fold")
+    assert result.captured == [0]
     assert result.gn == 0 and result.failure is Failure.SLIPPED, result
     assert result.releases and result.releases[-1]["bindings_left"] == 0
+    assert all(r["capacity"] == 0.0 and r["load"] > 0.0 for r in result.releases)
 
 
-def test_the_same_case_gives_the_same_result_and_release_times(fold):
+def test_frictionless_pads_squeeze_the_rounded_fold_out_below_their_tips():
+    # Under MuJoCo 4.2 (box-flex contacts with edges) frictionless pads closing on the
+    # fold's rounded crease push it down and out past their tips, as a wedge squeezes a
+    # soap bar: nothing is between the pads when they have closed, so nothing is caught.
+    # Under 4.1 part of the crease stayed between the pads and slipped out in the lift.
+    result = run_case("fold", PickConfig(pinch=PinchConfig(mu_pad=0.0, mu_cloth=0.0)))
+    assert result.gn == 0 and result.failure is Failure.EMPTY_GRASP, result
+    assert result.captured == [] and not result.releases
+
+
+def test_the_same_case_gives_the_same_result_and_release_times(fold, monkeypatch):
     again = run_case("fold")
     assert (again.gn, again.lifted, again.releases) == (fold.gn, fold.lifted, fold.releases)
-    mu0 = PickConfig(pinch=PinchConfig(mu_pad=0.0, mu_cloth=0.0))
-    a, b = run_case("fold", mu0), run_case("fold", mu0)
+    _no_friction_in_the_hold(monkeypatch)
+    a, b = run_case("fold"), run_case("fold")
     assert a.releases == b.releases and a.releases
 
 

@@ -40,6 +40,10 @@ BENCHES: dict[str, tuple[str, str]] = {
         "towelsim.experiments.bench_piles",
         "do the piles look like laundry: visible towels, folds, candidates per generator",
     ),
+    "convergence": (
+        "towelsim.experiments.bench_convergence",
+        "does the outcome still change with the cloth mesh: shares per mesh, reference, default",
+    ),
     "pinch": (
         "towelsim.experiments.bench_pinch",
         "the pinch grasp model against Coulomb's law: pull-out force and the known cases",

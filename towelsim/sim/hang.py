@@ -51,10 +51,12 @@ class HangConfig:
             intersection-free contact where ``PhysicsConfig.intersection_free_drop`` is
             set), so that the drop starts from a shape its contact admits. Hung under the
             constraint contact instead, a 3 cm towel can come to rest with layers of
-            itself 0.6 mm apart (two contact radii make 4 mm), a shape the
-            intersection-free drop cannot start from: its continuous collision check
-            finds no feasible advance from the first step on, and a hung 3 cm basket
-            pile lost vertices out of the scene.
+            itself 0.6 mm apart (two contact radii make 4 mm). Under MuJoCo 4.1 the
+            intersection-free drop could not start from that shape (its continuous
+            collision check found no feasible advance from the first step on, and a hung
+            3 cm basket pile lost vertices out of the scene); MuJoCo 4.2's intersection-free
+            contact starts from it (``tests/test_hang.py``), but a shape made under the
+            drop's own contact is still the one that contact is consistent with.
     """
 
     max_time: float = 3.0

@@ -83,7 +83,7 @@ class PhysicsConfig:
     #: settling itself always runs awake, so sleep never decides when a pile is at rest.
     sleep_tolerance: float | None = None
     #: drop the towels and let them come to rest under MuJoCo's intersection-free contact
-    #: (the ``ipc`` flag of the ``discrete`` integrator), then settle under the constraint
+    #: (per-flex ``ipc`` contact of the ``discrete`` integrator), then settle under the constraint
     #: contact every try uses. Dropped under the constraint contact, whose stiffness scales
     #: with the 0.2 g vertex mass, falling cloth passes into the cloth below and stays
     #: there: in settled 5-towel piles ~15 % of the towel-towel contacts are deeper than
@@ -643,18 +643,24 @@ class TowelScene:
 
     @contextlib.contextmanager
     def intersection_free(self):
-        """Intersection-free contact (``mjENBL_IPC``) inside the block, if configured
+        """Intersection-free contact inside the block, if configured
         (``PhysicsConfig.intersection_free_drop``): the towels' drops, and their hanging
-        (``towelsim.sim.hang``), so a hung shape is one the drop's contact can start from."""
-        bit = int(mujoco.mjtEnableBit.mjENBL_IPC)
+        (``towelsim.sim.hang``), so a hung shape is one the drop's contact can start from.
+
+        It is switched per flex (``mjModel.flex_ipc``, MuJoCo 4.2's per-flex ``contact/ipc``;
+        the model-wide ``ipc`` flag is deprecated there): on for every towel inside the
+        block, off after it, so the tries run under the constraint contact. A drop made
+        this way is bit for bit the drop made under the model-wide flag (checked under
+        MuJoCo 4.2.0 on a 3-towel pile)."""
         if not self.cfg.physics.intersection_free_drop:
             yield
             return
-        self.model.opt.enableflags |= bit
+        flexes = [t.flex_id for t in self.towels]
+        self.model.flex_ipc[flexes] = 1
         try:
             yield
         finally:
-            self.model.opt.enableflags &= ~bit
+            self.model.flex_ipc[flexes] = 0
             mujoco.mj_forward(self.model, self.data)
 
     def settle(self, progress: bool = False) -> dict:

@@ -1,0 +1,561 @@
+"""``towelsim bench convergence``: do the benchmark's outcomes still depend on the cloth mesh?
+
+The benchmark is about one event: a 30 mm gripper closing on a towel wrinkle "generally less
+than 20 mm" wide (the paper, §3.2). A number it publishes is a result only if it no longer
+changes when the cloth is meshed finer. This benchmark tries the same seeded piles under
+several cloth *conditions* (how the pile is meshed when it is dropped, and how the cloth is
+meshed where the gripper closes) with both planners under the pinch model, and reports per
+condition and planner the tries, the tries whose pads closed on cloth ("caught"), GN 0/1/2+
+with Wilson intervals, and the median try's wall time.
+
+* **Piles.** Pile ``j`` of the set is one of eight kinds in turn (3 and 5 towels, table and
+  basket, square towels and towels; :data:`PILE_KINDS`) with seed ``SEED0 + j``. Every
+  condition runs the same first N piles, so conditions can be compared pile by pile.
+* **Tries.** On each settled pile, each planner (:data:`PLANNERS`) makes one try from the
+  same state, with the same camera noise: 2 tries per pile.
+* **Conditions** (:data:`CONDITIONS`). ``uniform_<mm>mm``: the pile dropped and picked on
+  one uniform mesh (5, 3, 2 and 1.5 cm with 30 piles, 60 tries; 1 cm with 10 piles, the
+  spot check that says whether 1.5 cm is converged).
+* **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries that
+  agrees with the next finer uniform condition measured (the 1.5 cm with the 1 cm spot
+  check). *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
+  share each differ from the other condition's by at most 12 points, with the 95 % interval
+  of the difference (paired by pile over the piles both ran) including 0.
+* **Default**: the cheapest condition (median try wall time) with at least 60 tries that
+  agrees with the reference.
+
+Run it with ``--conditions`` naming what to run (several processes may run different
+conditions into the same ``--out`` at once: each condition has its own log,
+``DIR/<condition>.jsonl``, one JSON line per try, written per pile). A rerun skips the piles
+done; ``--stop-after`` ends the run before a pile that would start after the limit (exit
+status 3; the same command resumes). ``--pile20 CONDITION`` also times tries on a 20-towel
+basket pile. Every run ends by writing ``DIR/convergence.json`` (:func:`summary`),
+``DIR/summary.md`` and ``DIR/convergence.png`` from all the logs in DIR; ``--report`` only
+writes them. Nothing in it is tuned to the paper's success rates: the conditions are mesh
+spacings, and the choice of reference and default is made by the rule above.
+
+    MUJOCO_GL=egl towelsim bench convergence --conditions uniform_50mm uniform_30mm \\
+        --out experiments/results/convergence --stop-after 2h
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import time
+from pathlib import Path
+
+#: the planners compared (both make one try on each pile)
+PLANNERS = ("highest_point", "convex_wrinkle")
+#: pile j is PILE_KINDS[j % 8] with seed SEED0 + j: (towels, scene, towel kind)
+PILE_KINDS = tuple(
+    (n, scene, towel)
+    for n in (3, 5)
+    for scene in ("table", "basket")
+    for towel in ("square_towel", "towel")
+)
+#: the first seed of the pile set (no committed run used seeds from here on)
+SEED0 = 5000
+#: the largest difference of two shares (caught, GN = 1) that counts as agreement
+MAX_DIFFERENCE = 0.12
+#: the tries a condition needs to be a reference or a default
+MIN_TRIES = 60
+#: the physics preset every condition runs (its mesh replaced by the condition's)
+PHYSICS = "fast"
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """How the cloth is meshed: when the pile is dropped (``pile_spacing``) and where the
+    gripper closes (``grasp_spacing``; the same for a uniform mesh)."""
+
+    name: str
+    pile_spacing: float
+    grasp_spacing: float
+    piles: int = MIN_TRIES // len(PLANNERS)
+    description: str = ""
+
+    @property
+    def uniform(self) -> bool:
+        return self.pile_spacing == self.grasp_spacing
+
+
+def _uniform(mm: int, piles: int = MIN_TRIES // len(PLANNERS), what: str = "") -> Condition:
+    s = mm / 1000
+    text = what or f"dropped and picked on a uniform {mm / 10:g} cm mesh"
+    return Condition(f"uniform_{mm}mm", s, s, piles, text)
+
+
+#: every condition by name
+CONDITIONS: dict[str, Condition] = {
+    c.name: c
+    for c in (
+        _uniform(50),
+        _uniform(30),
+        _uniform(20),
+        _uniform(15),
+        _uniform(10, 10, "the spot check: a uniform 1 cm mesh, 10 piles (20 tries)"),
+    )
+}
+
+
+def pile_set(n: int) -> list[tuple[int, int, str, str]]:
+    """The first ``n`` piles: (seed, towels, scene, towel kind)."""
+    return [(SEED0 + j, *PILE_KINDS[j % len(PILE_KINDS)]) for j in range(n)]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim.commands import add_stop_after
+
+    parser.add_argument(
+        "--conditions",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help=f"conditions to run, from {', '.join(CONDITIONS)} (none: only report)",
+    )
+    parser.add_argument(
+        "--piles",
+        type=int,
+        default=None,
+        help="piles per condition (default: the condition's, 30 or 10 for the spot check)",
+    )
+    parser.add_argument(
+        "--pile20",
+        default=None,
+        metavar="NAME",
+        help="also time tries on a 20-towel basket pile under this condition",
+    )
+    parser.add_argument("--pile20-tries", type=int, default=3)
+    parser.add_argument(
+        "--protocol-run",
+        default=None,
+        metavar="DIR",
+        help="the six-table run made at the default, named in the JSON",
+    )
+    parser.add_argument("--report", action="store_true", help="only write the report")
+    parser.add_argument("--json", type=Path, default=None, help="also write the JSON here")
+    parser.add_argument("--out", type=Path, default=Path("out/convergence"))
+    add_stop_after(parser)
+
+
+# -- running -----------------------------------------------------------------------------------
+def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: str) -> list:
+    """Both planners' tries on one seeded pile under ``condition`` (one row each)."""
+    from towelsim.experiments.bench_agreement import paired_try
+
+    from towelsim.sim.presets import get_preset
+    from towelsim.sim.scene import make_pile
+
+    preset = dataclasses.replace(get_preset(PHYSICS), mesh_spacing=condition.pile_spacing)
+    cfg = preset.scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
+    t0 = time.perf_counter()
+    pile = make_pile(cfg)
+    pile_s = time.perf_counter() - t0
+    start, info = pile.snapshot(), dict(pile.settle_info)
+    rows = []
+    for planner in PLANNERS:
+        pile.restore(start)
+        pile.settle_info = dict(info)
+        r = paired_try(pile, preset, planner, seed, 0)  # the same camera noise for both
+        rows.append(
+            {
+                "condition": condition.name,
+                "pile_spacing": condition.pile_spacing,
+                "grasp_spacing": condition.grasp_spacing,
+                "seed": seed,
+                "towels": towels,
+                "scene": scene,
+                "towel": towel,
+                "planner": planner,
+                "gn": r.gn,
+                "failure": r.failure,
+                "caught": bool(r.captured),
+                "wall_s": r.wall_s,
+                "sim_s": r.sim_time_s,
+                "pile_s": round(pile_s, 2),
+                "settled": bool(info.get("settled", True)),
+                "grasp": None if r.grasp is None else r.grasp.get("position"),
+                "warnings": r.mujoco_warnings,
+            }
+        )
+    return rows
+
+
+def log_path(out: Path, name: str) -> Path:
+    return out / f"{name}.jsonl"
+
+
+def read_rows(out: Path) -> list[dict]:
+    """Every row of every condition's log in ``out`` (plain or packed)."""
+    from towelsim.runs.checkpoint import read_text
+
+    rows = []
+    names = {p.name.split(".jsonl")[0] for p in out.glob("*.jsonl*")}
+    for name in sorted(names):
+        text = read_text(log_path(out, name)) or ""
+        rows += [json.loads(line) for line in text.splitlines() if line.strip()]
+    return rows
+
+
+def run_condition(out: Path, condition: Condition, piles: int, stop_at: float | None) -> bool:
+    """Run the piles of ``condition`` not yet in its log; False if ``stop_at`` came first."""
+    from towelsim.runs.checkpoint import unpack_file
+
+    path = log_path(out, condition.name)
+    unpack_file(path)  # a packed log is appended to plain
+    done = {r["seed"] for r in read_rows(out) if r["condition"] == condition.name}
+    for seed, towels, scene, towel in pile_set(piles):
+        if seed in done:
+            continue
+        if stop_at is not None and time.time() >= stop_at:
+            return False
+        t0 = time.perf_counter()
+        rows = pile_rows(condition, seed, towels, scene, towel)
+        with path.open("a") as f:
+            for row in rows:
+                f.write(json.dumps(row) + "\n")
+        outcome = ", ".join(
+            f"{r['planner']} GN {r['gn']}{' caught' if r['caught'] else ''}" for r in rows
+        )
+        print(
+            f"{condition.name} pile {seed} ({towels} {towel}s, {scene}): {outcome} "
+            f"[{time.perf_counter() - t0:.0f} s]",
+            flush=True,
+        )
+    return True
+
+
+def run_pile20(out: Path, condition: Condition, tries: int) -> None:
+    """Time ``tries`` tries (the convex-wrinkle planner) on one 20-towel basket pile."""
+    from towelsim.experiments.bench_agreement import paired_try
+
+    from towelsim.sim.presets import get_preset
+    from towelsim.sim.scene import make_pile
+
+    path = out / "pile20.json"
+    if path.exists():
+        return
+    preset = dataclasses.replace(get_preset(PHYSICS), mesh_spacing=condition.pile_spacing)
+    cfg = preset.scene_config(scene="basket", towel="towel", num_towels=20, seed=SEED0, robot=True)
+    t0 = time.perf_counter()
+    pile = make_pile(cfg)
+    pile_s = time.perf_counter() - t0
+    rows = []
+    for k in range(tries):
+        r = paired_try(pile, preset, "convex_wrinkle", SEED0, k)
+        rows.append(
+            {
+                "gn": r.gn,
+                "failure": r.failure,
+                "caught": bool(r.captured),
+                "wall_s": r.wall_s,
+                "sim_s": r.sim_time_s,
+            }
+        )
+        print(f"pile20 {condition.name} try {k}: GN {r.gn} [{r.wall_s:.0f} s]", flush=True)
+    record = {"condition": condition.name, "pile_s": round(pile_s, 1), "tries": rows}
+    path.write_text(json.dumps(record, indent=2) + "\n")
+
+
+# -- the report --------------------------------------------------------------------------------
+def condition_stats(rows: list[dict]) -> dict:
+    """Counts of one condition's rows (the JSON's per-condition entry, intervals added)."""
+    from towelsim.reporting.stats import wilson
+
+    def gn(r):
+        return "2+" if r["gn"] >= 2 else str(r["gn"])
+
+    n = len(rows)
+    caught = sum(r["caught"] for r in rows)
+    counts = {g: sum(gn(r) == g for r in rows) for g in ("0", "1", "2+")}
+    planners = {}
+    for p in PLANNERS:
+        sub = [r for r in rows if r["planner"] == p]
+        c, g1 = sum(r["caught"] for r in sub), sum(r["gn"] == 1 for r in sub)
+        planners[p] = {
+            "tries": len(sub),
+            "caught": c,
+            "gn1": g1,
+            "caught_ci": wilson(c, len(sub)).to_dict(),
+            "gn1_ci": wilson(g1, len(sub)).to_dict(),
+        }
+    first = rows[0] if rows else {}
+    return {
+        "grasp_spacing_mm": round(1000 * first.get("grasp_spacing", float("nan")), 3),
+        "pile_spacing_mm": round(1000 * first.get("pile_spacing", float("nan")), 3),
+        "tries": n,
+        "piles": len({r["seed"] for r in rows}),
+        "caught": caught,
+        "gn": counts,
+        "caught_ci": wilson(caught, n).to_dict(),
+        "gn1_ci": wilson(counts["1"], n).to_dict(),
+        "try_s_median": round(statistics.median(r["wall_s"] for r in rows), 2) if rows else None,
+        "pile_s_median": round(
+            statistics.median(r["pile_s"] for r in rows if r["planner"] == PLANNERS[0]), 1
+        )
+        if rows
+        else None,
+        "planners": planners,
+    }
+
+
+def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
+    """Does condition B agree with condition A? Per planner and share (caught, GN = 1):
+    B minus A, paired by pile over the piles both ran, and whether it agrees (at most
+    :data:`MAX_DIFFERENCE`, and its 95 % interval includes 0)."""
+    from towelsim.reporting.stats import paired_difference
+
+    out, every = {}, True
+    seeds = sorted({r["seed"] for r in rows_a} & {r["seed"] for r in rows_b})
+    for p in PLANNERS:
+        a = {r["seed"]: r for r in rows_a if r["planner"] == p}
+        b = {r["seed"]: r for r in rows_b if r["planner"] == p}
+        both = [s for s in seeds if s in a and s in b]
+        out[p] = {}
+        for share, hit in (("caught", lambda r: r["caught"]), ("gn1", lambda r: r["gn"] == 1)):
+            ones = [1] * len(both)
+            d = paired_difference(
+                [int(hit(a[s])) for s in both], ones, [int(hit(b[s])) for s in both], ones
+            )
+            ok = bool(
+                both
+                and abs(d.estimate) <= MAX_DIFFERENCE
+                and not d.excludes_zero()
+                and d.low == d.low  # an interval (two piles at least)
+            )
+            out[p][share] = {"difference": d.to_dict(), "agrees": ok}
+            every &= ok
+        out[p]["piles"] = len(both)
+    out["agrees"] = every
+    return out
+
+
+def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict]:
+    """(reference, default, the agreements behind the choice); see the module docstring."""
+    uniform = sorted(
+        (n for n in by_name if n in CONDITIONS and CONDITIONS[n].uniform),
+        key=lambda n: CONDITIONS[n].grasp_spacing,
+    )
+    checks: dict[str, dict] = {}
+    reference = None
+    for finer, coarser in zip(uniform, uniform[1:], strict=False):
+        if len(by_name[coarser]) < MIN_TRIES:
+            continue
+        check = agreement(by_name[finer], by_name[coarser])
+        checks[f"{coarser} vs {finer}"] = check
+        if check["agrees"] and reference is None:
+            reference = coarser
+    default = None
+    if reference is not None:
+        agreeing = []
+        for name, rows in by_name.items():
+            if len(rows) < MIN_TRIES:
+                continue
+            check = agreement(by_name[reference], rows) if name != reference else {"agrees": True}
+            checks.setdefault(f"{name} vs {reference}", check)
+            if check["agrees"]:
+                agreeing.append((statistics.median(r["wall_s"] for r in rows), name))
+        default = min(agreeing)[1] if agreeing else None
+    return reference, default, checks
+
+
+def summary(out: Path, protocol_run: str | None = None) -> dict:
+    """The JSON of the benchmark, from every log in ``out``."""
+    rows = read_rows(out)
+    by_name: dict[str, list[dict]] = {}
+    for r in rows:
+        by_name.setdefault(r["condition"], []).append(r)
+    reference, default, checks = choose(by_name)
+    conditions = {n: condition_stats(by_name[n]) for n in sorted(by_name, key=_order)}
+    for n, stats in conditions.items():
+        c = CONDITIONS.get(n)
+        stats["description"] = c.description if c else ""
+        stats["planned_piles"] = c.piles if c else None
+    pile20 = None
+    if (out / "pile20.json").exists():
+        p = json.loads((out / "pile20.json").read_text())
+        walls = [t["wall_s"] for t in p["tries"]]
+        pile20 = {
+            "condition": p["condition"],
+            "tries": len(walls),
+            "try_s_median": round(statistics.median(walls), 1) if walls else None,
+            "pile_s": p["pile_s"],
+        }
+    import mujoco
+
+    return {
+        "reference": reference,
+        "default": default,
+        "protocol_run": protocol_run,
+        "conditions": conditions,
+        "pile20": pile20,
+        "agreements": checks,
+        "rule": (
+            f"reference: the finest uniform condition with >= {MIN_TRIES} tries that agrees with "
+            "the next finer uniform one; default: the cheapest condition (median try) with >= "
+            f"{MIN_TRIES} tries that agrees with the reference; agrees: for both planners, the "
+            f"caught and GN = 1 shares differ by at most {100 * MAX_DIFFERENCE:.0f} points and "
+            "the 95 % interval of the difference (paired by pile) includes 0"
+        ),
+        "mujoco": mujoco.__version__,
+        "physics": PHYSICS,
+        "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+
+
+def _order(name: str) -> tuple:
+    c = CONDITIONS.get(name)
+    return (0, -c.grasp_spacing, -c.pile_spacing) if c else (1, name)
+
+
+def markdown(s: dict) -> str:
+    """``summary.md``: one row per condition and planner, then the choice."""
+    from towelsim.reporting.stats import Interval
+
+    def pct(d: dict) -> str:
+        return Interval(**{k: (float("nan") if v is None else v) for k, v in d.items()}).percent()
+
+    lines = [
+        "# Convergence of the outcome with the cloth mesh (`towelsim bench convergence`)",
+        "",
+        f"MuJoCo {s['mujoco']}, physics `{s['physics']}`, pinch grasp model; one try per "
+        "planner on each seeded pile (3 and 5 towels, table and basket, both towel kinds).",
+        "",
+        "| condition | pile / grasp mesh | piles | tries | caught | GN 0/1/2+ | GN = 1 | "
+        "median try (s) | median pile (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, c in s["conditions"].items():
+        g = c["gn"]
+        lines.append(
+            f"| `{name}` | {c['pile_spacing_mm']:g} / {c['grasp_spacing_mm']:g} mm | "
+            f"{c['piles']} | {c['tries']} | {pct(c['caught_ci'])} | {g['0']}/{g['1']}/{g['2+']} | "
+            f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} |"
+        )
+    lines += ["", "| condition | planner | tries | caught | GN = 1 |", "|---|---|---|---|---|"]
+    for name, c in s["conditions"].items():
+        for p, q in c["planners"].items():
+            lines.append(
+                f"| `{name}` | {p} | {q['tries']} | {pct(q['caught_ci'])} | {pct(q['gn1_ci'])} |"
+            )
+    lines += ["", "## Agreement", ""]
+    for pair, check in s["agreements"].items():
+        if "highest_point" not in check:
+            continue
+        parts = []
+        for p in PLANNERS:
+            for share in ("caught", "gn1"):
+                d = check[p][share]["difference"]
+                parts.append(
+                    f"{p} {share} {100 * (d['estimate'] or 0):+.1f} pt"
+                    f"{'' if check[p][share]['agrees'] else ' (no)'}"
+                )
+        verdict = "agrees" if check["agrees"] else "does not agree"
+        lines.append(f"* {pair}: {verdict} ({'; '.join(parts)})")
+    lines += [
+        "",
+        f"**Reference:** {s['reference'] or 'none yet'}. "
+        f"**Default:** {s['default'] or 'none yet'}.",
+        "",
+        f"Rule: {s['rule']}.",
+    ]
+    if s.get("pile20"):
+        p = s["pile20"]
+        lines.append(
+            f"\n20-towel basket pile under `{p['condition']}`: median try {p['try_s_median']} s "
+            f"over {p['tries']} tries (the pile took {p['pile_s']} s to drop and settle)."
+        )
+    return "\n".join(lines) + "\n"
+
+
+def figure(s: dict, path: Path) -> None:
+    """Caught and GN = 1 shares against the grasp-scale spacing, per planner, the
+    reference's intervals as bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    uniform = {
+        n: c for n, c in s["conditions"].items() if n in CONDITIONS and CONDITIONS[n].uniform
+    }
+    if not uniform:
+        return
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, share, title in zip(
+        axes, ("caught", "gn1"), ("pads closed on cloth", "GN = 1"), strict=True
+    ):
+        for p, colour in zip(PLANNERS, ("tab:blue", "tab:orange"), strict=True):
+            xs = [c["grasp_spacing_mm"] for c in uniform.values()]
+            ci = [c["planners"][p][f"{share}_ci"] for c in uniform.values()]
+            est = [100 * (d["estimate"] or 0) for d in ci]
+            err = [
+                [100 * ((d["estimate"] or 0) - (d["low"] or 0)) for d in ci],
+                [100 * ((d["high"] or 0) - (d["estimate"] or 0)) for d in ci],
+            ]
+            ax.errorbar(xs, est, yerr=err, marker="o", capsize=3, color=colour, label=p)
+            ref = s["reference"]
+            if ref in s["conditions"]:
+                d = s["conditions"][ref]["planners"][p][f"{share}_ci"]
+                ax.axhspan(100 * (d["low"] or 0), 100 * (d["high"] or 0), color=colour, alpha=0.12)
+            for name, c in s["conditions"].items():
+                if name in uniform:
+                    continue
+                d = c["planners"][p][f"{share}_ci"]
+                ax.plot(
+                    c["grasp_spacing_mm"], 100 * (d["estimate"] or 0), "s", color=colour, mfc="none"
+                )
+        ax.set_xlabel("cloth spacing where the pads close (mm)")
+        ax.set_title(title)
+        ax.invert_xaxis()
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("share of tries (%)")
+    axes[0].legend()
+    ref = s["reference"] or "none yet"
+    fig.suptitle(f"Outcome against mesh spacing (bands: reference {ref}, 95 % Wilson)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(out: Path, protocol_run: str | None, json_path: Path | None) -> dict:
+    s = summary(out, protocol_run)
+    text = json.dumps(s, indent=2) + "\n"
+    (out / "convergence.json").write_text(text)
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(text)
+    (out / "summary.md").write_text(markdown(s))
+    figure(s, out / "convergence.png")
+    return s
+
+
+def run(args: argparse.Namespace) -> int:
+    from towelsim.commands import STOPPED, deadline
+    from towelsim.errors import ConfigError
+
+    unknown = [n for n in [*args.conditions, args.pile20] if n and n not in CONDITIONS]
+    if unknown:
+        raise ConfigError(f"unknown conditions {unknown}; choose from {sorted(CONDITIONS)}")
+    if args.piles is not None and args.piles < 1:
+        raise ConfigError(f"--piles must be at least 1, got {args.piles}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    protocol = args.protocol_run
+    if protocol is None and (args.out / "convergence.json").exists():
+        protocol = json.loads((args.out / "convergence.json").read_text()).get("protocol_run")
+    finished = True
+    if not args.report:
+        stop_at = deadline(args.stop_after)
+        for name in args.conditions:
+            c = CONDITIONS[name]
+            finished &= run_condition(args.out, c, args.piles or c.piles, stop_at)
+            if not finished:
+                break
+        if finished and args.pile20:
+            run_pile20(args.out, CONDITIONS[args.pile20], args.pile20_tries)
+    s = write_report(args.out, protocol, args.json)
+    print(markdown(s))
+    return 0 if finished else STOPPED
