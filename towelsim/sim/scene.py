@@ -163,6 +163,17 @@ class SceneConfig:
             raise ConfigError(f"timestep must be positive, got {self.physics.timestep}")
 
 
+def _set_ipc(model: mujoco.MjModel, flexes: list[int], on: bool) -> None:
+    """Switch the intersection-free contact of ``flexes``: per flex (``flex_ipc``, MuJoCo
+    4.2); under a release without it (4.1, run only to compare releases: ``towelsim bench
+    agreement --releases``) the model-wide flag, which acts on every flex."""
+    if hasattr(model, "flex_ipc"):
+        model.flex_ipc[flexes] = int(on)
+        return
+    bit = int(mujoco.mjtEnableBit.mjENBL_IPC)
+    model.opt.enableflags = (model.opt.enableflags | bit) if on else (model.opt.enableflags & ~bit)
+
+
 def towel_name(index: int) -> str:
     return f"towel{index}"
 
@@ -656,11 +667,11 @@ class TowelScene:
             yield
             return
         flexes = [t.flex_id for t in self.towels]
-        self.model.flex_ipc[flexes] = 1
+        _set_ipc(self.model, flexes, True)
         try:
             yield
         finally:
-            self.model.flex_ipc[flexes] = 0
+            _set_ipc(self.model, flexes, False)
             mujoco.mj_forward(self.model, self.data)
 
     def settle(self, progress: bool = False) -> dict:
