@@ -78,6 +78,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --releases: the towel mesh (m) instead of the preset's",
     )
     parser.add_argument(
+        "--part",
+        default=None,
+        help="with --releases: name this run's record mujoco-<version>-<part>.json, so that "
+        "several processes can share the piles (the comparison pools a release's parts)",
+    )
+    parser.add_argument(
         "--rest-steps",
         type=int,
         default=100,
@@ -312,13 +318,27 @@ def releases(args: argparse.Namespace) -> int:
         "rows": rows,
         "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
-    (out / f"mujoco-{version}.json").write_text(json.dumps(record, indent=2) + "\n")
-    others = sorted(f for f in out.glob("mujoco-*.json") if f.name != f"mujoco-{version}.json")
-    if others:
-        summary = compare_releases(json.loads(others[-1].read_text()), record)
+    name = f"mujoco-{version}" + (f"-{args.part}" if args.part else "")
+    (out / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
+    records = release_records(out)
+    if len(records) >= 2:
+        mine = records.pop(version)
+        summary = compare_releases(records[sorted(records, key=_release)[-1]], mine)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         _print_release_summary(summary)
     return 0
+
+
+def release_records(out: Path) -> dict[str, dict]:
+    """Every release's record in ``out``, a release's parts pooled (rows and step times)."""
+    pooled: dict[str, dict] = {}
+    for f in sorted(out.glob("mujoco-*.json")):
+        rec = json.loads(f.read_text())
+        if rec["mujoco"] not in pooled:
+            pooled[rec["mujoco"]] = {**rec, "rows": [], "step_s": []}
+        pooled[rec["mujoco"]]["rows"] += rec["rows"]
+        pooled[rec["mujoco"]]["step_s"] += rec["step_s"]
+    return pooled
 
 
 def _portable_pile(out: Path, preset, args, seed: int):

@@ -128,7 +128,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="also time tries on a 20-towel basket pile under this condition",
     )
-    parser.add_argument("--pile20-tries", type=int, default=3)
+    parser.add_argument("--pile20-tries", type=int, default=3, help="tries on the 20-towel pile")
     parser.add_argument(
         "--protocol-run",
         default=None,

@@ -6,7 +6,8 @@ camera noise, for every planner, so each difference is paired by pile. Writes
 ``compare.md``, ``compare.json`` and ``tries.jsonl`` into ``--out``; resumable like
 ``towelsim reproduce``, and like it, ``--report`` runs nothing and writes the comparison of
 the piles finished so far (a long comparison, while it runs or after it stopped), and
-``--stop-after`` ends it at a time limit with exit status 3, as there.
+``--stop-after`` ends it at a time limit with exit status 3, as there. MuJoCo's warning
+text goes to ``towelsim.log`` in ``--out``, as there.
 """
 
 from __future__ import annotations
@@ -60,8 +61,9 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     specs = compare_specs(cfg)
     writable_dir(args.out)
+    log = getattr(args, "_log_file", None)  # the run's log file (towelsim.cli.main)
     if args.report:
-        return _report_only(cfg, specs, args.out)
+        return _report_only(cfg, specs, args.out, log=log)
     meta = {**run_metadata(getattr(args, "_argv", None)), "config": dataclasses.asdict(cfg)}
     outcome = run_campaign(
         "compare",
@@ -74,18 +76,24 @@ def run(args: argparse.Namespace) -> int:
         deadline(args.stop_after),
     )
     if outcome.stopped:
-        _report_only(cfg, specs, args.out, stop_text(args.stop_after))
+        _report_only(cfg, specs, args.out, stop_text(args.stop_after), log)
         return STOPPED
-    _print(write_outputs(cfg, specs, outcome, args.out, meta))
+    _print(write_outputs(cfg, specs, outcome, args.out, meta), log)
     print(f"summary: {args.out / 'compare.md'}")
     return 1 if outcome.errors else 0
 
 
-def _print(data: dict) -> None:
+def _print(data: dict, log: Path | None = None) -> None:
+    """Each planner's success, the paired differences, and the tries that raised MuJoCo
+    warnings (with the log file ``log`` that holds their text, if it was written)."""
+    from towelsim.logs import written_log
+    from towelsim.reporting.tally import warnings_line
+
     for row in data["planners"]:
         print(f"{row['planner']}: {row['successes']}/{row['tries']} = {row['success_text']}")
     for pair in data["differences"]:
         print(f"{pair['b']} - {pair['a']}: {pair['paired_text']}")
+    print(warnings_line(data["mujoco_warnings"], written_log(log)))
 
 
 def config_from_args(args: argparse.Namespace):
@@ -105,12 +113,14 @@ def config_from_args(args: argparse.Namespace):
     )
 
 
-def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
+def _report_only(
+    cfg, specs, out: Path, stopped_by: str | None = None, log: Path | None = None
+) -> int:
     """``--report``: the comparison of the experiments finished so far; nothing runs."""
     from towelsim.runs.campaign import read_for_report
 
     outcome, meta = read_for_report("compare", specs, out, stopped_by)
-    _print(write_outputs(cfg, specs, outcome, out, meta))
+    _print(write_outputs(cfg, specs, outcome, out, meta), log)
     print(f"{meta['report_only']} -> {out}")
     return 0
 
@@ -143,7 +153,8 @@ def write_outputs(cfg, specs, outcome, out: Path, meta: dict) -> dict:
 
 
 def comparison(cfg, results) -> dict:
-    """Each planner's rate and GN shares; every pairwise difference, paired by pile."""
+    """Each planner's rate and GN shares; every pairwise difference, paired by pile; the
+    MuJoCo warnings of all the tries."""
     from towelsim.reporting import report
     from towelsim.reporting.stats import unpaired_difference, wilson
     from towelsim.reporting.tally import (
@@ -153,12 +164,14 @@ def comparison(cfg, results) -> dict:
         timings,
         total,
         warning_counts,
+        warning_tries,
     )
 
-    rows = []
+    rows, every = [], []
     for planner in cfg.planners:
         mine = report.arm_results(results, planner)
         records = [r for res in mine for r in res.records]
+        every += records
         counts = total(gn_counts(res.records) for res in mine)
         ci = wilson(counts.gn1, counts.tries)
         shares = [round(c / counts.tries, 4) if counts.tries else None for c in counts.as_tuple()]
@@ -195,7 +208,13 @@ def comparison(cfg, results) -> dict:
                 "excludes_zero": paired.excludes_zero(),
             }
         )
-    return {"config": dataclasses.asdict(cfg), "planners": rows, "differences": pairs}
+    warnings = {**warning_counts(every), "tries_by_name": warning_tries(every)}
+    return {
+        "config": dataclasses.asdict(cfg),
+        "planners": rows,
+        "differences": pairs,
+        "mujoco_warnings": warnings,
+    }
 
 
 def markdown(data: dict) -> str:

@@ -4,12 +4,13 @@ Runs the protocols of ``towelsim.paper.protocols`` (defaults: the paper's; ``--q
 small piles and few tries, the CI smoke run) and writes into ``--out``: ``tries.jsonl``
 (one line per try as it happens), ``table_N.md`` / ``table_N.csv`` beside the paper's
 numbers, ``summary.md`` / ``summary.json``, and the figures ``gn_distribution.png``,
-``success_per_experiment.png`` and ``gallery.png``. Interrupted and restarted with the
-same arguments and ``--out``, it resumes where it stopped; with ``--report`` added it runs
-nothing and writes the outputs of the experiments finished so far. Exit status 1 if an
-experiment failed (its error is in ``summary.md``), 2 for bad arguments, 3 when
-``--stop-after`` stopped it (the outputs are then a partial report; the same command
-resumes).
+``success_per_experiment.png`` and ``gallery.png``; MuJoCo's warning text goes to
+``towelsim.log`` there (appended), and the summary counts the tries that raised each
+warning. Interrupted and restarted with the same arguments and ``--out``, it resumes where
+it stopped; with ``--report`` added it runs nothing and writes the outputs of the
+experiments finished so far. Exit status 1 if an experiment failed (its error is in
+``summary.md``), 2 for bad arguments, 3 when ``--stop-after`` stopped it (the outputs are
+then a partial report; the same command resumes).
 """
 
 from __future__ import annotations
@@ -121,8 +122,9 @@ def run(args: argparse.Namespace) -> int:
         _merge(specs, args.out, meta, args.merge_from)
     elif merged_from(args.out):  # a merged run resumed: its summary names the sources
         meta["merged_from"] = merged_from(args.out)
+    log = getattr(args, "_log_file", None)  # the run's log file (towelsim.cli.main)
     if args.report:
-        return _report_only(cfg, specs, args.out)
+        return _report_only(cfg, specs, args.out, log=log)
     outcome = run_campaign(
         "reproduce",
         specs,
@@ -136,9 +138,9 @@ def run(args: argparse.Namespace) -> int:
     for key, error in outcome.errors.items():
         print(f"experiment {key} failed: {error}")
     if outcome.stopped:
-        _report_only(cfg, specs, args.out, stop_text(args.stop_after))
+        _report_only(cfg, specs, args.out, stop_text(args.stop_after), log)
         return STOPPED
-    _print(write_outputs(cfg, specs, outcome, args.out, meta), args.out)
+    _print(write_outputs(cfg, specs, outcome, args.out, meta), args.out, log=log)
     return 1 if outcome.errors else 0
 
 
@@ -151,21 +153,25 @@ def _merge(specs, out: Path, meta: dict, sources: list[Path]) -> None:
     meta["merged_from"] = merged_from(out)
 
 
-def _report_only(cfg, specs, out: Path, stopped_by: str | None = None) -> int:
+def _report_only(
+    cfg, specs, out: Path, stopped_by: str | None = None, log: Path | None = None
+) -> int:
     """``--report``: the outputs of the experiments finished so far; nothing runs."""
     from towelsim.runs.campaign import read_for_report
 
     outcome, meta = read_for_report("reproduce", specs, out, stopped_by)
     summary = write_outputs(cfg, specs, outcome, out, meta)
-    _print(summary, out, meta["report_only"])
+    _print(summary, out, meta["report_only"], log)
     return 0
 
 
-def _print(summary: dict, out: Path, note: str = "") -> None:
-    """The tables' GN counts beside the paper's, and where the summary is."""
+def _print(summary: dict, out: Path, note: str = "", log: Path | None = None) -> None:
+    """The tables' GN counts beside the paper's, the tries that raised MuJoCo warnings
+    (and the log file ``log`` with their text, if it was written), where the summary is."""
+    from towelsim.logs import written_log
     from towelsim.reporting.summary import console_lines
 
-    for line in console_lines(summary):
+    for line in console_lines(summary, written_log(log)):
         print(line)
     if note:
         print(note)

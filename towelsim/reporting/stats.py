@@ -81,7 +81,10 @@ def paired_difference(a_successes, a_tries, b_successes, b_tries, level: float =
     """Rate of B minus rate of A, both pooled over the same piles, paired by pile.
 
     Args:
-        a_successes, a_tries, b_successes, b_tries: one entry per pile.
+        a_successes: one entry per pile.
+        a_tries: one entry per pile.
+        b_successes: one entry per pile.
+        b_tries: one entry per pile.
         level: confidence level of the interval.
     """
     sa, na, sb, nb = (

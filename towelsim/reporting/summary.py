@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from towelsim.reporting import report
 from towelsim.reporting.stats import Interval, unpaired_difference, wilson
 from towelsim.reporting.tally import (
@@ -12,6 +14,8 @@ from towelsim.reporting.tally import (
     timings,
     total,
     warning_counts,
+    warning_tries,
+    warnings_line,
     warnings_text,
 )
 from towelsim.runs.run_info import now
@@ -35,7 +39,7 @@ def summary_data(cfg, outcome, arms: dict[str, int], papers: dict, meta: dict, f
         "tables": tables,
         "failures": failure_counts(records),
         "replans": replan_counts(records),
-        "mujoco_warnings": warning_counts(records),
+        "mujoco_warnings": {**warning_counts(records), "tries_by_name": warning_tries(records)},
         "timings": timings(records),
         "errors": outcome.errors,
         "figures": list(figures),
@@ -109,9 +113,10 @@ def _headline(data: dict) -> str:
     )
 
 
-def console_lines(data: dict) -> list[str]:
+def console_lines(data: dict, log: Path | None = None) -> list[str]:
     """What the end of ``towelsim reproduce`` prints: every table's GN counts and success
-    beside the paper's, the Tables 1–4 headline and Table 6 minus Table 5."""
+    beside the paper's, the Tables 1–4 headline, Table 6 minus Table 5, and how many tries
+    raised which MuJoCo warning, whose text is in ``log`` (the run's log file, if any)."""
     lines = []
     for t in data["tables"]:
         gn = "/".join(str(g) for g in t["gn"])
@@ -130,6 +135,7 @@ def console_lines(data: dict) -> list[str]:
             f"{_back(five_six['towelsim_paired_by_pile']).points()} (paired by pile); paper "
             f"{_back(five_six['paper_unpaired']).points()}"
         )
+    lines.append(warnings_line(data["mujoco_warnings"], log))
     return lines
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import statistics
+from pathlib import Path
 
 from towelsim.robot.outcome import gn_column
 
@@ -87,6 +88,31 @@ def warnings_text(counts: dict) -> str:
         f"{counts['tries']} of {counts['recorded']} tries raised MuJoCo warnings that do "
         f"not reset a try ({names}; `towelsim.sim.stability.COUNTED_WARNINGS`)"
     )
+
+
+def warning_tries(records: list[dict]) -> dict[str, int]:
+    """How many tries raised each MuJoCo warning that does not reset a try, by name."""
+    by_name: collections.Counter = collections.Counter()
+    for r in records:
+        by_name.update(name for name, n in r.get("mujoco_warnings", {}).items() if n)
+    return dict(sorted(by_name.items()))
+
+
+def warnings_line(counts: dict, log: Path | None = None) -> str:
+    """The console's one line on those warnings: how many tries raised them, the tries
+    per warning (``tries_by_name``, from :func:`warning_tries`; else the warnings' own
+    counts) and the run's log file ``log``, which holds MuJoCo's text, when there is one
+    (MuJoCo also warns outside the tries, e.g. while a pile settles)."""
+    recorded = counts.get("recorded", 0)
+    where = f"; the run's log is {log}" if log is not None else ""
+    if not recorded:
+        return f"MuJoCo warnings: not counted (no try, or tries logged before the count){where}"
+    if not counts["tries"]:
+        return f"MuJoCo warnings: none in {recorded} tries{where}"
+    by_name = counts.get("tries_by_name") or counts["warnings"]
+    names = ", ".join(f"{name} {n}" for name, n in by_name.items())
+    where = f"; their text is in {log}" if log is not None else ""
+    return f"MuJoCo warnings: {counts['tries']} of {recorded} tries raised them ({names}){where}"
 
 
 def timings(records: list[dict]) -> dict[str, float]:

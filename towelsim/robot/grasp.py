@@ -52,7 +52,8 @@ from towelsim.robot.arm import (
     pre_grasp,
 )
 from towelsim.robot.outcome import Failure, GNConfig, carried_towels, footprint, lifted_towels
-from towelsim.robot.pinch import Pinch, PinchConfig
+from towelsim.robot.pinch import Pinch, PinchConfig, add_binding_pool
+from towelsim.sim.multires import FinePatch, RefineConfig
 from towelsim.sim.scene import TowelScene
 
 #: The grasp models, by name (``PickConfig.grasp_model``, ``--grasp-model``).
@@ -102,6 +103,10 @@ class PickConfig:
             ``fast``'s) thaws them first and re-settles the whole pile awake. Measured on a
             20-towel pile, the pinned re-settle took 3.4x longer and left another pile
             (BENCHMARKS.md, ``experiments/resettle_study.py``): kept for such studies.
+        refine: if set, *multi-resolution cloth* (:mod:`towelsim.sim.multires`): from the
+            pre-grasp pose until the lift has ended, the towels with cloth near the grasp
+            are re-meshed with grasp-scale triangles there (``RefineConfig``), and the rest
+            of the try runs on the pile's own mesh. ``None``: the pile's mesh throughout.
     """
 
     pre_grasp_height: float = 0.10
@@ -121,6 +126,7 @@ class PickConfig:
     resettle_frozen: bool = False
     grasp_model: str = DEFAULT_GRASP_MODEL
     pinch: PinchConfig = dataclasses.field(default_factory=PinchConfig)
+    refine: RefineConfig | None = None
 
     def validate(self) -> None:
         if self.grasp_model not in GRASP_MODELS:
@@ -128,6 +134,13 @@ class PickConfig:
                 f"unknown grasp model {self.grasp_model!r}; choose from {list(GRASP_MODELS)}"
             )
         self.pinch.validate()
+        if self.refine is not None:
+            self.refine.validate()
+            if self.freeze_depth is not None and self.freeze_depth <= self.refine.depth:
+                raise ConfigError(
+                    f"freeze_depth ({self.freeze_depth} m) must exceed the refinement's depth "
+                    f"({self.refine.depth} m): a refined towel cannot be frozen"
+                )
 
 
 @dataclasses.dataclass
@@ -149,6 +162,9 @@ class PickResult:
     dragged: list[int] = dataclasses.field(default_factory=list)
     #: bindings let go by Coulomb's limit: time, towel, load and capacity (pinch model)
     releases: list[dict] = dataclasses.field(default_factory=list)
+    #: the multi-resolution patch of the try (``PickConfig.refine``): towels refined,
+    #: vertices added, the fallback's reason if it ran coarse; empty if not refined
+    refinement: dict = dataclasses.field(default_factory=dict)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -185,6 +201,9 @@ class Picker:
         #: called with the phase name as the simulation advances (e.g. a video recorder)
         self.observer: Callable[[str], None] | None = None
         self._phase = ""
+        self.patch = None
+        if self.cfg.refine is not None:
+            self.patch = FinePatch(scene, self.cfg.refine, extend_spec=self._binding_pool)
 
     # -- the try ---------------------------------------------------------------------------
     def pick(self, position, approach, closing, width: float = 0.030) -> PickResult:
@@ -208,11 +227,16 @@ class Picker:
                 self._stand_by()
                 self.scene.unfreeze()
                 return PickResult(0, [], Failure.UNREACHABLE, detail="pre-grasp pose in the pile")
+            refinement = {}
+            if self.patch is not None:
+                refinement = self._timed(walls, "refine", self._refine, position, approach)
             self._timed(walls, "descend", self._descend, plan["descend"])
             self._timed(walls, "close", self._close)
             captured = self.pinch.capture() if self.pinch is not None else []
             pinched = bool(captured) if self.pinch is not None else self._pinched()
             empty_lift = self._timed(walls, "lift", self._lift, plan["lift"])
+            if self.patch is not None and self.patch.active:
+                self._timed(walls, "coarsen", self._coarsen)
             lifted, dragged, note = [], [], ""
             if not empty_lift:
                 note = self._carry_out(walls, plan["lift"][-1])
@@ -229,6 +253,11 @@ class Picker:
         except SimulationUnstableError as err:
             # Reported and counted, never hidden: the scene goes back to its state before
             # the try, so the next try starts from a sound pile.
+            if self.patch is not None and self.patch.active:
+                self.patch.abandon()
+                if self.pinch is not None:
+                    self.pinch.bound = {}
+                    self.pinch.refresh()
             self._release()
             self.scene.unfreeze()
             self.scene.restore(snapshot)
@@ -250,7 +279,44 @@ class Picker:
             held=held,
             dragged=dragged,
             releases=releases,
+            refinement=refinement,
         )
+
+    # -- multi-resolution cloth ---------------------------------------------------------------
+    def _binding_pool(self, spec, bodies: list[str]) -> None:
+        """The pinch's bindings for a fine patch's vertex bodies."""
+        if self.pinch is not None:
+            m = self.scene.model
+            fingers = tuple(m.body(int(b)).name for b in self.robot.fingers)
+            add_binding_pool(spec, fingers, bodies)
+
+    def _refine(self, position, approach) -> dict:
+        record = self.patch.begin(position, approach)
+        if self.patch.active and self.pinch is not None:
+            self.pinch.refresh()
+        return record
+
+    def _coarsen(self) -> None:
+        """Back to the pile's mesh; what the pads hold on fine cloth is moved to the coarse
+        vertices it was interpolated from, with the same Σμ."""
+        moved = {}
+        if self.pinch is not None:
+            refined = {r.towel for r in self.patch.refined}
+            for towel in [t for t in self.pinch.bound if t in refined]:
+                pairs = self.pinch.bound_vertices(towel)
+                mu = self.pinch.bound[towel][1]
+                coarse = []
+                for side, v in pairs:
+                    for c in self.patch.coarse_vertices(towel, [v]):
+                        if (side, int(c)) not in coarse and all(k != c for _, k in coarse):
+                            coarse.append((side, int(c)))
+                moved[towel] = (coarse, mu)
+                del self.pinch.bound[towel]
+        self.patch.end()
+        if self.pinch is not None:
+            self.pinch.refresh()
+            for towel, (pairs, mu) in moved.items():
+                self.pinch.bind_vertices(towel, pairs, mu)
 
     def _freeze_below(self, z: float) -> None:
         pile = self.scene.in_pile

@@ -132,7 +132,19 @@ class Pinch:
         self.mu_cloth = scene.kind.friction if self.cfg.mu_cloth is None else self.cfg.mu_cloth
         margin = self.cfg.capture_margin
         self.margin = scene.kind.radius if margin is None else margin
-        # eq ids: [side, global vertex] for the vertices of every towel, in towel order
+        del m
+        self.refresh()
+        #: bound towel -> (eq ids, capacity's Σμ)
+        self.bound: dict[int, tuple[list[int], float]] = {}
+        self.releases: list[Release] = []
+        self.captured: list[int] = []
+
+    def refresh(self) -> None:
+        """Look the binding pool up in the scene's model as it is now (again after the scene
+        moved to another model, e.g. a fine patch's: :mod:`towelsim.sim.multires`)."""
+        scene = self.scene
+        m = scene.model
+        # eq ids: [side, body] for the vertices of every towel
         bodies = np.concatenate([t.body for t in scene.towels]) if scene.towels else np.zeros(0)
         self._eq = np.full((2, m.nbody), -1, dtype=int)
         for side in (0, 1):
@@ -141,10 +153,39 @@ class Pinch:
                 self._eq[side, b] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, name)
         if len(bodies) and (self._eq[:, bodies.astype(int)] < 0).any():
             raise ConfigError("the scene has no pinch bindings: build it with robot=True")
-        #: bound towel -> (eq ids, capacity's Σμ)
-        self.bound: dict[int, tuple[list[int], float]] = {}
-        self.releases: list[Release] = []
-        self.captured: list[int] = []
+
+    def bound_vertices(self, towel: int) -> list[tuple[int, int]]:
+        """(finger side, towel vertex) of each of ``towel``'s bindings."""
+        t = self.scene.towels[towel]
+        local = {int(b): k for k, b in enumerate(t.body)}
+        out = []
+        for eq in self.bound.get(towel, ([], 0.0))[0]:
+            side, body = np.argwhere(self._eq == eq)[0]
+            out.append((int(side), local[int(body)]))
+        return out
+
+    def bind_vertices(self, towel: int, pairs: list[tuple[int, int]], mu: float) -> None:
+        """Bind (finger side, vertex) pairs of ``towel`` where they are now, with the
+        capacity's Σμ ``mu`` (moving a hold from one mesh of the towel to another)."""
+        t = self.scene.towels[towel]
+        eqs = [self._activate(side, int(t.body[k])) for side, k in pairs]
+        if eqs:
+            self.bound[towel] = (eqs, mu)
+        mujoco.mj_forward(self.scene.model, self.scene.data)
+
+    def _activate(self, side: int, body: int) -> int:
+        """Switch on the binding of vertex ``body`` to finger ``side``, anchored where the
+        vertex is now; its eq id."""
+        m, d = self.scene.model, self.scene.data
+        finger = int(self.robot.fingers[side])
+        eq = int(self._eq[side, body])
+        rot = d.xmat[finger].reshape(3, 3)
+        m.eq_data[eq, 0:3] = rot.T @ (d.xpos[body] - d.xpos[finger])
+        m.eq_data[eq, 3:6] = 0.0
+        m.eq_solref[eq] = self.cfg.solref
+        m.eq_solimp[eq, :3] = self.cfg.solimp
+        d.eq_active[eq] = 1
+        return eq
 
     # -- geometry of the gripper ---------------------------------------------------------
     def tcp_frame(self) -> tuple[np.ndarray, np.ndarray]:
@@ -218,7 +259,7 @@ class Pinch:
         return self.captured
 
     def _bind(self, towel: int, verts: np.ndarray, mu: float, p, r, box: PinchBox) -> None:
-        m, d = self.scene.model, self.scene.data
+        d = self.scene.data
         t = self.scene.towels[towel]
         mid = 0.5 * (box.x_lo + box.x_hi)
         left_is_low = self._side_of_low_pad()
@@ -227,15 +268,7 @@ class Pinch:
             body = int(t.body[k])
             x = float((d.xpos[body] - p) @ r[:, 0])
             side = left_is_low if x < mid else 1 - left_is_low
-            finger = int(self.robot.fingers[side])
-            eq = int(self._eq[side, body])
-            rot = d.xmat[finger].reshape(3, 3)
-            m.eq_data[eq, 0:3] = rot.T @ (d.xpos[body] - d.xpos[finger])
-            m.eq_data[eq, 3:6] = 0.0
-            m.eq_solref[eq] = self.cfg.solref
-            m.eq_solimp[eq, :3] = self.cfg.solimp
-            d.eq_active[eq] = 1
-            eqs.append(eq)
+            eqs.append(self._activate(side, body))
         self.bound[towel] = (eqs, mu)
 
     def _side_of_low_pad(self) -> int:

@@ -71,6 +71,9 @@ class TryRecord:
     #: MuJoCo warnings raised during the try that do not reset it, by name and count
     #: (``towelsim.sim.stability.COUNTED_WARNINGS``; absent in older records)
     mujoco_warnings: dict[str, int] = dataclasses.field(default_factory=dict)
+    #: the try's multi-resolution patch (``PickConfig.refine``): towels refined, vertices
+    #: added, the fallback's reason if it ran coarse; empty when not refined
+    refinement: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), default=jsonable)
@@ -186,6 +189,7 @@ class PickTry:
             dragged=result.dragged,
             slips=[r for r in result.releases if r["bindings_left"] == 0],
             mujoco_warnings=stability.warnings_since(self.scene.data, self.warnings_before),
+            refinement=result.refinement,
         )
         return self.record
 

@@ -222,6 +222,16 @@ def _add_towel(spec: mujoco.MjSpec, kind: TowelKind, index: int, spacing: float)
         elastic2d=3,  # bending and stretching
         pos=pos.tolist(),
     )
+    towel_material(flex, kind)
+    for k in range(nx * ny):  # flexcomp names its vertex bodies <name>_<k>; start parked
+        spec.body(f"{towel_name(index)}_{k}").gravcomp = 1.0
+
+
+def towel_material(flex, kind: TowelKind) -> None:
+    """The towel kind's cloth on a flex (``MjsFlex``): shell, damping, bending yield,
+    friction, contact and colour; the mesh, radius and mass are the caller's."""
+    flex.radius = kind.radius
+    flex.elastic2d = 3  # bending and stretching
     flex.young = kind.young
     flex.poisson = kind.poisson
     flex.thickness = kind.shell_thickness
@@ -231,8 +241,13 @@ def _add_towel(spec: mujoco.MjSpec, kind: TowelKind, index: int, spacing: float)
     flex.condim = 3
     flex.selfcollide = mujoco.mjtFlexSelf.mjFLEXSELF_AUTO
     flex.rgba = [0.9, 0.9, 0.88, 1.0]
-    for k in range(nx * ny):  # flexcomp names its vertex bodies <name>_<k>; start parked
-        spec.body(f"{towel_name(index)}_{k}").gravcomp = 1.0
+
+
+def compile_scene_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile a scene's spec (with or without the robot, whose compile note is muted)."""
+    from towelsim.robot.arm import compile_spec
+
+    return compile_spec(spec)
 
 
 @dataclasses.dataclass
@@ -294,14 +309,25 @@ class TowelScene:
 
     # -- bookkeeping -----------------------------------------------------------------
     def _index(self, i: int) -> TowelIndex:
-        m = self.model
-        fid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_FLEX, towel_name(i))
+        return self.index_of(towel_name(i))
+
+    def index_of(
+        self, flex: str, model: mujoco.MjModel | None = None, rest: np.ndarray | None = None
+    ) -> TowelIndex:
+        """Where the towel flex named ``flex`` lives in ``model`` (default: the scene's);
+        ``rest``: its reference positions (default: where the scene's data has them now,
+        i.e. parked, right after compiling)."""
+        m = model if model is not None else self.model
+        fid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_FLEX, flex)
+        if fid < 0:
+            raise ConfigError(f"the model has no towel flex {flex!r}")
         adr, num = m.flex_vertadr[fid], m.flex_vertnum[fid]
         bodies = m.flex_vertbodyid[adr : adr + num].copy()
         jnt = m.body_jntadr[bodies][:, None] + np.arange(3)
         if not np.all(m.body_jntnum[bodies] == 3):
             raise RuntimeError("expected three slide joints per towel vertex")
-        rest = self.data.flexvert_xpos[adr : adr + num].copy()
+        if rest is None:
+            rest = self.data.flexvert_xpos[adr : adr + num].copy()
         flat = rest[:, :2] - rest[:, :2].mean(axis=0)
         edges = m.flex_edge[m.flex_edgeadr[fid] : m.flex_edgeadr[fid] + m.flex_edgenum[fid]]
         return TowelIndex(
