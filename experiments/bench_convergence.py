@@ -15,7 +15,9 @@ with Wilson intervals, and the median try's wall time.
   same state, with the same camera noise: 2 tries per pile.
 * **Conditions** (:data:`CONDITIONS`). ``uniform_<mm>mm``: the pile dropped and picked on
   one uniform mesh (5, 3, 2 and 1.5 cm with 30 piles, 60 tries; 1 cm with 10 piles, the
-  spot check that says whether 1.5 cm is converged).
+  spot check that says whether 1.5 cm is converged). ``multires_<pile>_<grasp>``: the pile
+  dropped on the coarse mesh, the cloth near each grasp re-meshed to the grasp spacing
+  (:mod:`towelsim.sim.multires`) from the approach until the lift has ended.
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries that
   agrees with the next finer uniform condition measured (the 1.5 cm with the 1 cm spot
   check). *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
@@ -47,6 +49,8 @@ import statistics
 import time
 from pathlib import Path
 
+from towelsim.sim.multires import RefineConfig
+
 #: the planners compared (both make one try on each pile)
 PLANNERS = ("highest_point", "convex_wrinkle")
 #: pile j is PILE_KINDS[j % 8] with seed SEED0 + j: (towels, scene, towel kind)
@@ -69,23 +73,49 @@ PHYSICS = "fast"
 @dataclasses.dataclass(frozen=True)
 class Condition:
     """How the cloth is meshed: when the pile is dropped (``pile_spacing``) and where the
-    gripper closes (``grasp_spacing``; the same for a uniform mesh)."""
+    gripper closes (``grasp_spacing``: the same for a uniform mesh, the fine patch's for
+    multi-resolution cloth, ``refine``)."""
 
     name: str
     pile_spacing: float
     grasp_spacing: float
     piles: int = MIN_TRIES // len(PLANNERS)
     description: str = ""
+    refine: RefineConfig | None = None
 
     @property
     def uniform(self) -> bool:
-        return self.pile_spacing == self.grasp_spacing
+        return self.refine is None
+
+    def preset(self):
+        """The physics preset of the condition: :data:`PHYSICS` on its mesh, refined."""
+        from towelsim.sim.presets import get_preset
+
+        base = get_preset(PHYSICS)
+        pick = dataclasses.replace(base.pick, refine=self.refine)
+        return dataclasses.replace(base, name=self.name, mesh_spacing=self.pile_spacing, pick=pick)
 
 
 def _uniform(mm: int, piles: int = MIN_TRIES // len(PLANNERS), what: str = "") -> Condition:
     s = mm / 1000
     text = what or f"dropped and picked on a uniform {mm / 10:g} cm mesh"
     return Condition(f"uniform_{mm}mm", s, s, piles, text)
+
+
+def _multires(pile_mm: int, grasp_mm: int) -> Condition:
+    refine = RefineConfig(spacing=grasp_mm / 1000)
+    text = (
+        f"dropped on a {pile_mm / 10:g} cm mesh; the cloth near each grasp re-meshed to "
+        f"{grasp_mm / 10:g} cm (radius {refine.radius * 100:g} cm) from the approach to the "
+        "end of the lift"
+    )
+    return Condition(
+        f"multires_{pile_mm}_{grasp_mm}",
+        pile_mm / 1000,
+        grasp_mm / 1000,
+        description=text,
+        refine=refine,
+    )
 
 
 #: every condition by name
@@ -97,6 +127,9 @@ CONDITIONS: dict[str, Condition] = {
         _uniform(20),
         _uniform(15),
         _uniform(10, 10, "the spot check: a uniform 1 cm mesh, 10 piles (20 tries)"),
+        _multires(50, 10),
+        _multires(30, 10),
+        _multires(50, 15),
     )
 }
 
@@ -146,10 +179,9 @@ def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: s
     """Both planners' tries on one seeded pile under ``condition`` (one row each)."""
     from towelsim.experiments.bench_agreement import paired_try
 
-    from towelsim.sim.presets import get_preset
     from towelsim.sim.scene import make_pile
 
-    preset = dataclasses.replace(get_preset(PHYSICS), mesh_spacing=condition.pile_spacing)
+    preset = condition.preset()
     cfg = preset.scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
     t0 = time.perf_counter()
     pile = make_pile(cfg)
@@ -179,6 +211,7 @@ def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: s
                 "settled": bool(info.get("settled", True)),
                 "grasp": None if r.grasp is None else r.grasp.get("position"),
                 "warnings": r.mujoco_warnings,
+                "refinement": r.refinement,
             }
         )
     return rows
@@ -232,13 +265,12 @@ def run_pile20(out: Path, condition: Condition, tries: int) -> None:
     """Time ``tries`` tries (the convex-wrinkle planner) on one 20-towel basket pile."""
     from towelsim.experiments.bench_agreement import paired_try
 
-    from towelsim.sim.presets import get_preset
     from towelsim.sim.scene import make_pile
 
     path = out / "pile20.json"
     if path.exists():
         return
-    preset = dataclasses.replace(get_preset(PHYSICS), mesh_spacing=condition.pile_spacing)
+    preset = condition.preset()
     cfg = preset.scene_config(scene="basket", towel="towel", num_towels=20, seed=SEED0, robot=True)
     t0 = time.perf_counter()
     pile = make_pile(cfg)

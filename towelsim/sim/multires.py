@@ -27,9 +27,12 @@ its own coarse model, carrying the state over. Step by step (:meth:`FinePatch.be
    is kept on every edge that lies on a coarse edge and zero inside a coarse triangle.
 5. **Relaxation and the check.** The fine cloth starts as the coarse cloth's piecewise-flat
    surface, its creases concentrated on the coarse edges; it relaxes for ``relax_time``
-   under MuJoCo's intersection-free contact (as the pile was dropped), the arm where it is.
-   Then it is checked: no towel-towel contact deeper than the cloth is thick, and no kept
-   vertex moved more than ``max_shift``. If the check fails, the scene goes back to the
+   (under the try's constraint contact, or MuJoCo's intersection-free one), the arm where
+   it is.
+   Then it is checked: no towel-towel contact deeper than the cloth is thick (or, where
+   the coarse cloth already had deeper ones, than the deepest of those: the patch adds no
+   interpenetration), and no kept vertex moved more than ``max_shift``. If the check
+   fails, the scene goes back to the
    coarse model as it was before step 1 and the try goes on coarse; the record says why
    (the *fallback*).
 
@@ -70,6 +73,12 @@ class RefineConfig:
         max_shift: the largest displacement of a kept vertex the relaxation may cause (m).
         deep_contact: a towel-towel contact deeper than this share of the cloth's thickness
             fails the check.
+        relax_intersection_free: relax under MuJoCo's intersection-free contact (the
+            drop's); ``False``: under the constraint contact the try runs under. The
+            intersection-free contact assumes a start without interpenetration: from cloth
+            the constraint contact left interpenetrating (the known fold case's layers, 3 mm
+            deep) it pushes layers through each other (41 contacts deeper than before in
+            0.05 s), so the default relaxes under the try's own contact.
     """
 
     spacing: float = 0.01
@@ -78,6 +87,7 @@ class RefineConfig:
     relax_time: float = 0.05
     max_shift: float = 0.01
     deep_contact: float = 1.0
+    relax_intersection_free: bool = False
 
     def validate(self) -> None:
         if not 0.002 <= self.spacing <= 0.1:
@@ -131,6 +141,7 @@ class FinePatch:
         self.active = False
         self.record: dict = {}
         self._coarse = None  # (model, data, towels, monitor, unfrozen) while fine
+        self._coarse_deepest = 0.0
 
     # -- step 1 and 2: what to refine ------------------------------------------------------
     def towels_near(self, point: np.ndarray, axis: np.ndarray) -> list[int]:
@@ -187,14 +198,22 @@ class FinePatch:
             sum(len(r.mesh.flat) - len(r.coarse_mesh.flat) for r in self.refined)
         )
         snapshot = s.snapshot()
+        self._coarse_deepest = self.deepest_contact(
+            {s.towels[r.towel].flex_id for r in self.refined}
+        )
         self._enter(self._fine_model())
         shift, deep = self._relax()
-        self.record.update(relax_shift_m=round(shift, 5), deep_contacts=deep)
+        self.record.update(
+            relax_shift_m=round(shift, 5),
+            deep_contacts=deep,
+            deepest_before_m=round(self._coarse_deepest, 5),
+        )
         if shift > self.cfg.max_shift or deep:
             why = (
                 f"kept vertex moved {1000 * shift:.1f} mm in the relaxation"
                 if shift > self.cfg.max_shift
-                else f"{deep} towel-towel contacts deeper than the cloth after the relaxation"
+                else f"{deep} towel-towel contacts deeper than the cloth and than the coarse "
+                "cloth's after the relaxation"
             )
             self._leave()
             s.restore(snapshot)
@@ -292,11 +311,14 @@ class FinePatch:
             sleep = s.sleep_enabled
             s.set_sleep(False)
             flexes = [t.flex_id for k, t in enumerate(s.towels) if k in s.in_pile]
-            _set_ipc(s.model, flexes, True)
+            ipc = self.cfg.relax_intersection_free
+            if ipc:
+                _set_ipc(s.model, flexes, True)
             try:
                 s.step(steps)
             finally:
-                _set_ipc(s.model, flexes, False)
+                if ipc:
+                    _set_ipc(s.model, flexes, False)
                 s.set_sleep(sleep)
                 mujoco.mj_forward(s.model, s.data)
         shift = max(
@@ -305,10 +327,23 @@ class FinePatch:
         )
         return shift, self._deep_contacts()
 
+    def deepest_contact(self, flexes: set[int]) -> float:
+        """The deepest towel-towel contact (its ``dist``, m; 0 if none) touching ``flexes``."""
+        d = self.scene.data
+        deepest = 0.0
+        for c in d.contact[: d.ncon]:
+            f1, f2 = int(c.flex[0]), int(c.flex[1])
+            if f1 >= 0 and f2 >= 0 and (f1 in flexes or f2 in flexes):
+                deepest = min(deepest, float(c.dist))
+        return deepest
+
     def _deep_contacts(self) -> int:
+        """Contacts of the fine cloth deeper than both the cloth's thickness (times
+        ``deep_contact``) and the deepest the coarse cloth had there before: what the
+        patch added."""
         s = self.scene
         d = s.data
-        limit = -self.cfg.deep_contact * s.kind.thickness
+        limit = min(-self.cfg.deep_contact * s.kind.thickness, self._coarse_deepest) - 1e-4
         fine = {r.index.flex_id for r in self.refined}
         n = 0
         for c in d.contact[: d.ncon]:
