@@ -22,6 +22,7 @@ nav:
   - Planners: planners.md
   - Gymnasium environments: environments.md
   - Reproducing the paper: reproducing-the-paper.md
+  - Benchmarks and studies: experiments.md
   - The command line: command-line.md
   - Extending towelsim: extending.md
   - Install and dependencies: dependencies.md

@@ -88,7 +88,7 @@ class ConvexWrinkleConfig:
         normal_neighbors: neighbourhood of the normal estimate, the point included: 32
             (about 1 cm radius on the 3 mm grid); 20 before issue 24, whose normals under
             D435 noise at 1.0 m (2.7 mm RMS per cell) fail the beta test on a fold's crest
-            (measured on ``experiments/fold_suite.py``, see BENCHMARKS.md).
+            (measured on ``experiments/bench/fold_suite.py``, see BENCHMARKS.md).
         max_neighbor_distance: neighbours farther than this are not neighbours, metres.
         opening_width: finger opening, metres (§3.2: 30 mm).
         equation: 2 segments convex wrinkles (the paper's choice), 1 concave ones.

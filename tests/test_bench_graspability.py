@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from towelsim.experiments import bench_graspability as bg
+from towelsim.experiments.bench import bench_graspability as bg
 
 from towelsim.robot.graspability import label_depths, label_grasp
 from towelsim.sim.known_cases import ACROSS, DOWN, case_scene

@@ -169,7 +169,7 @@ def test_invalid_config_is_refused_before_building():
 def test_drape_study_script_writes_its_table_and_json(tmp_path, capsys):
     import json
 
-    from towelsim.experiments import drape_study
+    from towelsim.experiments.studies import drape_study
 
     out = tmp_path / "drape.json"
     argv = ["--meshes", "coarse", "--kinds", "square_towel", "--seeds", "0", "--json", str(out)]

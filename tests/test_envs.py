@@ -229,7 +229,7 @@ def test_every_planner_is_a_policy(tmp_path):
 
 
 def test_rl_compare_runs(tmp_path):
-    from towelsim.experiments import rl_compare
+    from towelsim.experiments.rl import rl_compare
 
     args = ["--episodes", "1", "--num-towels", "1", "--decimation", "4", "--max-tries", "1"]
     args += ["--policies", "random", "--pile-cache", str(tmp_path), "--out", str(tmp_path)]
@@ -259,7 +259,7 @@ def test_rl_compare_trains_an_agent_with_the_rl_extra(tmp_path):
     args = ["--episodes", "1", "--num-towels", "1", "--decimation", "4", "--max-tries", "1"]
     args += ["--policies", "random", "--train-tries", "8", "--pile-cache", str(tmp_path)]
     args += ["--eval-every", "8", "--curve-episodes", "1", "--pool", "2"]
-    command = [sys.executable, "-m", "towelsim.experiments.rl_compare", *args]
+    command = [sys.executable, "-m", "towelsim.experiments.rl.rl_compare", *args]
     result = subprocess.run(
         [*command, "--out", str(tmp_path)], capture_output=True, text=True, timeout=600
     )

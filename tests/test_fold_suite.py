@@ -2,7 +2,7 @@
 fold's crest beside a higher mound, beside a groove and beside a blunter fold, and finds no
 wrinkle on a flat sheet; noise seeded, camera 0.5, 0.7 and 1.0 m above, every D435 mode.
 
-Scenes and the crest test: :mod:`towelsim.experiments.fold_suite`.
+Scenes and the crest test: :mod:`towelsim.experiments.bench.fold_suite`.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 
 import pytest
-from towelsim.experiments import fold_suite
-from towelsim.experiments.fold_suite import CREST_TOLERANCE, SCENES
+from towelsim.experiments.bench import fold_suite
+from towelsim.experiments.bench.fold_suite import CREST_TOLERANCE, SCENES
 from towelsim.planners.convex_wrinkle import ConvexWrinkleConfig
 
 from towelsim import planners

@@ -3,7 +3,7 @@ nothing, a fold of two towels both; an unreachable grasp is classified, not a cr
 are the contact model's tests, kept as they were (``CONTACT``); the pinch model, the
 default, has its own (``tests/test_pinch.py``).
 
-The test towels are built where the answer is known (``experiments/grasp_lab.md``): a square
+The test towels are built where the answer is known (``experiments/studies/grasp_lab.md``): a square
 towel folded about the line x = 0 lies on the table with its rolled crease standing ~3 cm;
 the gripper comes down on the crease's outer edge and closes across it.
 """
@@ -174,8 +174,8 @@ def test_resettle_frozen_thaws_the_deep_towels_after_the_resettle_where_they_wer
 @pytest.mark.xfail(
     strict=True,
     reason="mass-scaled soft contact: a 0.2 g towel vertex cannot push back on the pads, so a "
-    "20 N grip carries 1-2 N across a fold (experiments/grasp_lab.md, 'Pinch force'); fix the "
-    "cloth-cloth contact, do not tune the pads to pass this",
+    "20 N grip carries 1-2 N across a fold (experiments/studies/grasp_lab.md, 'Pinch force'); "
+    "fix the cloth-cloth contact, do not tune the pads to pass this",
 )
 def test_a_pinched_fold_carries_the_grip_force():
     import mujoco
@@ -239,7 +239,7 @@ def test_where_the_first_plan_works_it_is_the_plan():
 
 
 def test_the_reach_map_writes_its_summary_and_figure(tmp_path):
-    from towelsim.experiments import basket_reach
+    from towelsim.experiments.studies import basket_reach
 
     args = ["--nx", "2", "--ny", "2", "--angles", "1", "--heights", "0.14", "--out", str(tmp_path)]
     assert basket_reach.main(args) == 0

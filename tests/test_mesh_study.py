@@ -2,7 +2,7 @@
 
 import json
 
-from towelsim.experiments.mesh_study import done_piles, summary
+from towelsim.experiments.studies.mesh_study import done_piles, summary
 
 
 def _row(spacing, seed, gn, opening=0.7):

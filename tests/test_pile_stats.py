@@ -63,7 +63,7 @@ def test_points_behind_the_surface_are_not_visible():
 
 @pytest.mark.parametrize("generator", ["predeform", "hang"])
 def test_bench_piles_measures_one_small_pile(tmp_path, generator):
-    from towelsim.experiments import bench_piles
+    from towelsim.experiments.bench import bench_piles
 
     parser = argparse.ArgumentParser()
     bench_piles.add_arguments(parser)
@@ -89,7 +89,7 @@ def test_bench_piles_measures_one_small_pile(tmp_path, generator):
 
 def test_a_pile_that_goes_unstable_is_counted_and_the_bench_goes_on(tmp_path, monkeypatch):
     from towelsim.envs.pile_cache import PileSource
-    from towelsim.experiments import bench_piles
+    from towelsim.experiments.bench import bench_piles
 
     from towelsim.errors import SimulationUnstableError
 

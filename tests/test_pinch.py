@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from towelsim.experiments.bench_pinch import TOLERANCE, hanging_towel_scene, pullout
+from towelsim.experiments.bench.bench_pinch import TOLERANCE, hanging_towel_scene, pullout
 
 from towelsim.robot.capture import PinchBox, capture, stack_friction, triangles_cross_box
 from towelsim.robot.grasp import PickConfig, Picker
@@ -217,7 +217,7 @@ def test_a_saved_pile_resumes_bit_for_bit_under_the_pinch_model(tmp_path):
 def test_towels_dropped_intersection_free_do_not_sink_into_each_other(tmp_path):
     import json
 
-    from towelsim.experiments import clump_study
+    from towelsim.experiments.studies import clump_study
 
     args = ["--piles", "1", "--towels", "3", "--out", str(tmp_path)]
     assert clump_study.main(args) == 0

@@ -1,7 +1,7 @@
 """The exactness check used for planner speed-ups reports every kind of difference."""
 
 import numpy as np
-from towelsim.experiments.planner_regression import differences, nearest_first
+from towelsim.experiments.bench.planner_regression import differences, nearest_first
 
 
 def test_identical_arrays_give_no_lines():

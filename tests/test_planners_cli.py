@@ -71,7 +71,7 @@ def test_bench_planner_on_a_cloud(ridge_ply, capsys, monkeypatch):
 
 
 def test_k_sweep_figure(ridge_ply, tmp_path):
-    from towelsim.experiments import k_sweep
+    from towelsim.experiments.studies import k_sweep
 
     assert k_sweep.main([str(ridge_ply), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "k_sweep.png").stat().st_size > 0

@@ -131,7 +131,7 @@ def test_killed_and_restarted_it_resumes_with_the_same_results(serial, tmp_path)
 
 
 def test_the_smoke_benchmark_finds_missing_outputs(serial):
-    from towelsim.experiments.bench_smoke import expected_outputs_missing
+    from towelsim.experiments.bench.bench_smoke import expected_outputs_missing
 
     missing = expected_outputs_missing(serial)  # only Table 6 was run
     assert missing == [f"table_{n}.{ext}" for n in range(1, 6) for ext in ("md", "csv")]

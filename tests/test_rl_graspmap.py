@@ -1,4 +1,4 @@
-"""The learned grasp-quality map (``towelsim.experiments.rl_graspmap``) on small synthetic
+"""The learned grasp-quality map (``towelsim.experiments.rl.rl_graspmap``) on small synthetic
 frames and a toy environment with the towel environment's interface."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from towelsim.sim.layouts import Box
 
 pytest.importorskip("torch")
 
-from towelsim.experiments import rl_graspmap as gm  # noqa: E402
+from towelsim.experiments.rl import rl_graspmap as gm  # noqa: E402
 
 H, W, F = 48, 64, 8
 VIEW = ViewGeometry(

@@ -1,4 +1,4 @@
-"""PPO training that resumes (``towelsim.experiments.rl_ppo``), on a toy environment with
+"""PPO training that resumes (``towelsim.experiments.rl.rl_ppo``), on a toy environment with
 the towel environment's interface: fast, and the same bookkeeping."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from towelsim.errors import ConfigError
 
 pytest.importorskip("stable_baselines3")
 
-from towelsim.experiments import rl_ppo  # noqa: E402
+from towelsim.experiments.rl import rl_ppo  # noqa: E402
 
 
 class ToyPick(gym.Env):

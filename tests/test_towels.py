@@ -3,10 +3,11 @@
 The cantilever tests check the MuJoCo cloth against the bending length each kind cites.
 At the scenes' default mesh spacing (3 cm) the D1388 overhang (2c = 5-6 cm) spans two grid
 cells, and the discrete hinge bending of the shell droops far more than the continuum
-(c reads about 0.70 of the cited value); the error falls steadily as the mesh is refined
-(0.92 at 5 mm, 0.96 at 1.25 mm), so the mapping from ``G`` to ``(E, t)`` is right in the
-continuum limit and the shortfall is discretisation. That case is kept as a strict xfail
-so that it is seen, not hidden; see ``SCENE_SPACING_REASON``.
+(c reads about 0.76 of the cited value under MuJoCo 4.2, 0.70 under 4.1); the error falls
+steadily as the mesh is refined (0.91 at 1 cm, 0.96 at 5 mm under 4.2), so the mapping
+from ``G`` to ``(E, t)`` is right in the continuum limit and the shortfall is
+discretisation. That case is kept as a strict xfail so that it is seen, not hidden; see
+``SCENE_SPACING_REASON``.
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ TOLERANCE = 0.15
 FINE = CantileverConfig(spacing=0.005)
 SCENE_SPACING_REASON = (
     "discretisation: at 3 cm spacing the 2c overhang is two cells and the discrete hinge "
-    "shell reads c ~ 0.70 of the cited value (0.92 at 5 mm); refine the mesh or add a "
-    "documented spacing-dependent correction, do not tune the fabric parameters"
+    "shell reads c ~ 0.76 of the cited value (0.96 at 5 mm, MuJoCo 4.2); refine the mesh or "
+    "add a documented spacing-dependent correction, do not tune the fabric parameters"
 )
 
 

@@ -31,28 +31,31 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 #: ``towelsim bench NAME`` -> (module, one-line help)
 BENCHES: dict[str, tuple[str, str]] = {
-    "physics": ("towelsim.experiments.bench_physics", "steps/s and settle time vs pile size"),
-    "planner": ("towelsim.experiments.bench_planner", "planner latency per step"),
-    "pick": ("towelsim.experiments.bench_pick", "wall time per phase of a pick try"),
+    "physics": ("towelsim.experiments.bench.bench_physics", "steps/s and settle time vs pile size"),
+    "planner": ("towelsim.experiments.bench.bench_planner", "planner latency per step"),
+    "pick": ("towelsim.experiments.bench.bench_pick", "wall time per phase of a pick try"),
     "agreement": (
-        "towelsim.experiments.bench_agreement",
+        "towelsim.experiments.bench.bench_agreement",
         "GN agreement and speed of a fast physics preset against the reference",
     ),
-    "smoke": ("towelsim.experiments.bench_smoke", "CI smoke: reproduce --table all --quick, timed"),
+    "smoke": (
+        "towelsim.experiments.bench.bench_smoke",
+        "CI smoke: reproduce --table all --quick, timed",
+    ),
     "graspability": (
-        "towelsim.experiments.bench_graspability",
+        "towelsim.experiments.bench.bench_graspability",
         "every planner's grasps on many settled piles, labelled by the pinch capture test",
     ),
     "piles": (
-        "towelsim.experiments.bench_piles",
+        "towelsim.experiments.bench.bench_piles",
         "do the piles look like laundry: visible towels, folds, candidates per generator",
     ),
     "convergence": (
-        "towelsim.experiments.bench_convergence",
+        "towelsim.experiments.bench.bench_convergence",
         "does the outcome still change with the cloth mesh: shares per mesh, reference, default",
     ),
     "pinch": (
-        "towelsim.experiments.bench_pinch",
+        "towelsim.experiments.bench.bench_pinch",
         "the pinch grasp model against Coulomb's law: pull-out force and the known cases",
     ),
 }

@@ -16,7 +16,7 @@ base ``-x`` axis) points to world ``+y``:
   (floor to rim) is reachable top-down, but not every pose there is collision-free: the
   gripper cannot go down beside a wall, and deep on the near side only the arm branch
   chosen at the grasp pose clears the near rim (``towelsim.robot.grasp.Picker._plan``;
-  ``experiments/basket_reach.py`` maps it).
+  ``experiments/studies/basket_reach.py`` maps it).
 * table: base at (0, -0.50, 0.90), beside the middle of the long edge, 15 cm above the
   table top. A UR5e (0.85 m reach) cannot cover the whole 1.2 m x 0.8 m top pointing down
   from any fixed base beside it (the far corners are 1.0 m away, and a base above the table

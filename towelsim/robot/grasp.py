@@ -29,7 +29,7 @@ How cloth is held is the *grasp model* (``PickConfig.grasp_model``):
   grip force measured at that moment.
 * ``contact``: MuJoCo's soft contact friction alone, no binding. Mass-scaled soft contacts
   carry only 1–2 N of the 20 N grip across a fold, so towels mostly slide out in the lift
-  (``experiments/grasp_lab.md``); kept for study.
+  (``experiments/studies/grasp_lab.md``); kept for study.
 
 Every phase in which the gripper can touch cloth is simulated by MuJoCo.
 """
@@ -102,7 +102,7 @@ class PickConfig:
             so only the towels above have anything to settle; ``False`` (the default, and
             ``fast``'s) thaws them first and re-settles the whole pile awake. Measured on a
             20-towel pile, the pinned re-settle took 3.4x longer and left another pile
-            (BENCHMARKS.md, ``experiments/resettle_study.py``): kept for such studies.
+            (BENCHMARKS.md, ``experiments/studies/resettle_study.py``): kept for such studies.
         refine: if set, *multi-resolution cloth* (:mod:`towelsim.sim.multires`): from the
             pre-grasp pose until the lift has ended, the towels with cloth near the grasp
             are re-meshed with grasp-scale triangles there (``RefineConfig``), and the rest

@@ -9,7 +9,7 @@ pads' inner faces, above their tips) says which towels lie between them. One tow
 ``hit``, two or more a ``double``, none a ``miss``.
 
 This is the label of the undisturbed pile: the pads are not simulated pressing into it.
-The close study (``experiments/close_study.py``) measured that in the simulation the
+The close study (``experiments/studies/close_study.py``) measured that in the simulation the
 cloth goes down with the pad tips during the descent, so a label of the undisturbed pile
 is an upper bound of what the pinch model catches. Measured on the close study's five
 5-towel ``coarse`` table piles, first grasp of both planners (10 grasps): this label says

@@ -3,7 +3,7 @@ model, ``grasp_model="pinch"``).
 
 MuJoCo's soft contacts scale their force with the mass of what they touch, so a 0.2 g towel
 vertex cannot carry a 20 N grip: the pads pass through the cloth to their stop and the towel
-slides out in the lift (``experiments/grasp_lab.md``). The pinch models the hold directly,
+slides out in the lift (``experiments/studies/grasp_lab.md``). The pinch models the hold directly,
 in three steps, and lets Coulomb's law decide when it gives way:
 
 * **Capture** (:func:`capture`). Once the fingers have closed, every flex triangle of the

@@ -11,7 +11,7 @@ covers ground seen from above::
 with ``S`` the projected (shadow) area of the draped specimen, ``Sd`` the area of the disc
 and ``Sf`` the area of the flat specimen. ``DC = 1`` is a sheet that does not bend (it stays
 flat), ``DC → 0`` one that hangs straight down from the disc's rim. :func:`drape_test`
-reproduces the test on a towel kind's cloth; ``experiments/drape_study.py`` runs it for both
+reproduces the test on a towel kind's cloth; ``experiments/studies/drape_study.py`` runs it for both
 kinds at the presets' meshes (the JSON is in ``experiments/results/drape/``).
 
 How the specimen is built. The cloth is a MuJoCo shell flex with the parameters
@@ -54,7 +54,7 @@ What the mesh does. A triangulated membrane that hardly stretches can only fold 
 edges, and drape needs the unsupported ring to shorten round its circumference, i.e. to
 fold into nodes. At the ``coarse`` preset's 5 cm the 6 cm ring is a single band of
 triangles between the disc's rim and the edge: it cannot fold, and every cloth, however
-limp, reads DC ≈ 0.96 with no nodes. ``experiments/drape_study.py`` therefore runs a *limp
+limp, reads DC ≈ 0.96 with no nodes. ``experiments/studies/drape_study.py`` therefore runs a *limp
 control* (the ``towel`` cloth with a 2 mm bending length) beside the towel kinds: its DC is
 the floor the mesh itself sets (≈ 0.96 at 5 cm, 0.77 at 3 cm, 0.65 at 1.5 cm), and a towel's
 DC is a statement about the fabric only as far as it lies above that floor.

@@ -386,6 +386,10 @@ class FinePatch:
             for w in range(len(cd.warning)):  # the fine data counted from zero
                 cd.warning[w].number += fd.warning[w].number
         s.model, s.data, s.towels, s.monitor, s._unfrozen = cm, cd, towels, monitor, unfrozen
+        if carry:
+            # the coarse data's trees still sleep where the pile slept before the try, but
+            # the cloth moved meanwhile: wake them all (the next settle lets them sleep)
+            s.set_sleep(False)
         mujoco.mj_forward(cm, cd)
         s.monitor.sync(cd)
         self.active = False

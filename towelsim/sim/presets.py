@@ -9,7 +9,10 @@
   vertices per ``towel`` instead of 198, folds only every 5 cm), offered for runs the 3 cm
   cloth makes too long (the paper's 20-towel protocol). Its tries cannot be paired with
   the 3 cm ones (the piles differ); its GN shares beside theirs on the same seeds are in
-  ``BENCHMARKS.md``.
+  ``BENCHMARKS.md``. ``towelsim bench convergence`` measures how far the 5 cm and 3 cm
+  cloth's outcomes are from a converged mesh's: until it has, their numbers are the mesh's.
+* ``multires`` is ``coarse`` with the cloth near each grasp re-meshed to grasp scale
+  (``towelsim.sim.multires``), for study until ``towelsim bench convergence`` rules on it.
 
 A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
 and :meth:`Preset.pick_config`, so every command (``pick``, ``reproduce``, the Gymnasium
@@ -23,6 +26,7 @@ import dataclasses
 from towelsim.errors import ConfigError
 from towelsim.robot.grasp import PickConfig
 from towelsim.sim.hang import HangConfig
+from towelsim.sim.multires import RefineConfig
 from towelsim.sim.scene import PhysicsConfig, SceneConfig, SettleConfig
 
 #: how the towels are crumpled before they drop (``towelsim bench piles`` compares them):
@@ -91,7 +95,18 @@ COARSE = dataclasses.replace(
     description="fast on a 5 cm towel mesh (a different, coarser cloth; not the default)",
 )
 
-PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE)}
+MULTIRES = dataclasses.replace(
+    COARSE,
+    name="multires",
+    pick=dataclasses.replace(COARSE.pick, refine=RefineConfig()),
+    description=(
+        "coarse, with multi-resolution cloth: the cloth near each grasp re-meshed to 1 cm "
+        "from the approach to the end of the lift (towelsim.sim.multires); its agreement "
+        "with finer uniform meshes is what `towelsim bench convergence` measures, and until "
+        "that benchmark has ruled it is for study, not the default"
+    ),
+)
+PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE, MULTIRES)}
 
 #: the preset commands use unless told otherwise: ``fast``, whose GN agreement with the
 #: reference was measured (BENCHMARKS.md, physics throughput)

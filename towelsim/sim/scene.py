@@ -69,7 +69,7 @@ class PhysicsConfig:
     cones with ``impratio = 10`` (MuJoCo's recommendation for manipulation) keep a pinched
     fold from creeping out of the pads; with pyramidal cones it slips out during the lift,
     or, with ``impratio = 10``, the pads drag and lift a flat towel
-    (``experiments/grasp_lab.md``).
+    (``experiments/studies/grasp_lab.md``).
     """
 
     timestep: float = 0.005
@@ -89,7 +89,7 @@ class PhysicsConfig:
     #: there: in settled 5-towel piles ~15 % of the towel-towel contacts are deeper than
     #: the cloth is thick and the towels press on each other with ~16x the pile's weight,
     #: so friction ties the pile together and a towel lifted by one point brings it all
-    #: along (``experiments/grasp_lab.md``, "Clumps"). Built intersection-free, the same
+    #: along (``experiments/studies/grasp_lab.md``, "Clumps"). Built intersection-free, the same
     #: piles press with ~1.7x their weight and a lifted towel comes up alone.
     intersection_free_drop: bool = True
     #: arena memory per flex vertex (bytes); flat-stacked cloth makes ~15 contacts/vertex.

@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from towelsim.experiments.bench_physics import pin_one_core
+    from towelsim.experiments.bench.bench_physics import pin_one_core
 
     from towelsim.sim import presets
 
@@ -121,7 +121,7 @@ def _pile(args, n: int, preset):
 
 
 def _tries(args, scene, preset) -> list:
-    from towelsim.experiments.bench_agreement import paired_try
+    from towelsim.experiments.bench.bench_agreement import paired_try
 
     records = []
     for k in range(args.tries):

@@ -8,7 +8,7 @@ try: both GNs, both re-settle and try wall times, and how far apart the two re-s
 are (per-vertex distance over the towels still in the pile: median, 95th percentile, max,
 and the pile heights). The chain of tries continues from the ``fast`` outcome.
 
-    MUJOCO_GL=egl taskset -c 1 python -m towelsim.experiments.resettle_study \\
+    MUJOCO_GL=egl taskset -c 1 python -m towelsim.experiments.studies.resettle_study \\
         --scene basket --towel towel --towels 20 --tries 3 --pile-dir PILES \\
         --out experiments/results/physics/resettle_basket20.jsonl
 """
@@ -52,9 +52,9 @@ def pile_distance(scene, state_a, state_b) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from towelsim.experiments.bench_agreement import paired_try
-    from towelsim.experiments.bench_physics import pin_one_core
-    from towelsim.experiments.bench_pick import _pile
+    from towelsim.experiments.bench.bench_agreement import paired_try
+    from towelsim.experiments.bench.bench_physics import pin_one_core
+    from towelsim.experiments.bench.bench_pick import _pile
 
     from towelsim.sim import presets
 

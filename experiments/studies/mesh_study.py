@@ -13,7 +13,7 @@ stop of 0.5 mm when the pads met through or past the cloth); under the ``pinch``
 (``TryRecord.captured``) tell it. Rows written before the grasp model was recorded are
 read as ``contact`` rows.
 
-    MUJOCO_GL=egl python -m towelsim.experiments.mesh_study --spacing 0.03 0.02 0.015 \\
+    MUJOCO_GL=egl python -m towelsim.experiments.studies.mesh_study --spacing 0.03 0.02 0.015 \\
         --towels 3 --seeds 0 1 2 3 4 --tries 3 --out experiments/results/mesh_study
 
 One JSON line per try in ``DIR/tries.jsonl`` (appended and flushed; a rerun with the same

@@ -1,7 +1,7 @@
 """The k sweep of the paper's Figure 6: segments of one cloud for k = 0.5, 0.9, 0.99, 1, 3, 1000.
 
-    python -m towelsim.experiments.k_sweep CLOUD.ply --out DIR     # a cloud, camera frame
-    python -m towelsim.experiments.k_sweep --synthetic 0 --out DIR  # a synthetic pile
+    python -m towelsim.experiments.studies.k_sweep CLOUD.ply --out DIR     # a cloud, camera frame
+    python -m towelsim.experiments.studies.k_sweep --synthetic 0 --out DIR  # a synthetic pile
 
 Steps 1-2 and the edge weights are computed once; FH runs once per k. Convex wrinkles
 (``N_convex / N_total >= 0.5`` and at least ``min_size`` points) get a colour each, the rest is

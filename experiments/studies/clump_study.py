@@ -9,7 +9,7 @@ towels carried, the towel-towel contact normal force of the settled pile over it
 and the share of towel-towel contacts deeper than the cloth is thick (layers passed into
 each other), then the clump rate (share of lifts carrying three towels or more) of each.
 
-    python -m towelsim.experiments.clump_study --piles 8 --towels 5 [--out DIR]
+    python -m towelsim.experiments.studies.clump_study --piles 8 --towels 5 [--out DIR]
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def summary_lines(args, rows: list[dict]) -> list[str]:
-    cmd = "python -m towelsim.experiments.clump_study " + " ".join(sys.argv[1:])
+    cmd = "python -m towelsim.experiments.studies.clump_study " + " ".join(sys.argv[1:])
     lines = [
         f"# Clumps: {args.towels}-towel {args.scene} piles of {args.towel}, {args.physics}",
         "",

@@ -8,8 +8,8 @@ the grasp ``(x, y, z, w, width)`` and, for the convex-wrinkle planners, the kNN 
 distances, normals, convex/concave flags, Algorithm-2 scores, FH labels and eligible points
 (the per-pair arrays with each row nearest first, :func:`nearest_first`)::
 
-    python -m towelsim.experiments.planner_regression save /tmp/before.npz   # old code
-    python -m towelsim.experiments.planner_regression compare /tmp/before.npz  # new code
+    python -m towelsim.experiments.bench.planner_regression save /tmp/before.npz   # old code
+    python -m towelsim.experiments.bench.planner_regression compare /tmp/before.npz  # new code
 
 ``compare`` prints the arrays that differ (with the largest difference) and exits 1 if any.
 """

@@ -6,7 +6,7 @@ phase and the steps per second. Runs on one core (the process is pinned to CPU 0
 the OS allows it). It uses the reference physics unless ``--physics`` names another preset;
 of the ``fast`` preset's levers only the CG tolerance acts while dropping and settling, and
 after the settle a ``fast`` pile may sleep, so its rest figure is that of a sleeping pile
-(see ``towelsim bench pick``, ``bench agreement`` and ``experiments/profile_levers.py`` for
+(see ``towelsim bench pick``, ``bench agreement`` and ``experiments/studies/profile_levers.py`` for
 the others). ``--mesh-spacing`` overrides the preset's towel mesh.
 """
 

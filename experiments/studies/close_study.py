@@ -18,7 +18,7 @@ faces, above the tips, at the current opening) without binding anything, recordi
 
 The tries themselves go on as usual (the capture at the end binds what it finds).
 
-    python -m towelsim.experiments.close_study --out experiments/results/close_study
+    python -m towelsim.experiments.studies.close_study --out experiments/results/close_study
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ and times the synthetic pile of ``bench planner`` (40 calls after a warm-up call
 trees alternate::
 
     git worktree add /tmp/before 9271020
-    python -m towelsim.experiments.bench_planner_ab /tmp/before . --runs 3
+    python -m towelsim.experiments.bench.bench_planner_ab /tmp/before . --runs 3
 
 Prints the median total (ms) per run, tree and resolution. Pinned to one core like the
 bench; only the planner package comes from the given tree, the rest from the installed one.

@@ -11,7 +11,7 @@ fresh pile; with a pile cache it is also written), a second ``reset`` to the sam
 
 Prints a Markdown table. Run it pinned to one core::
 
-    MUJOCO_GL=egl taskset -c 0 python -m towelsim.experiments.bench_env --steps 4
+    MUJOCO_GL=egl taskset -c 0 python -m towelsim.experiments.bench.bench_env --steps 4
 """
 
 from __future__ import annotations

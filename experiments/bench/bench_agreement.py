@@ -93,7 +93,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import mujoco
-    from towelsim.experiments.bench_physics import pin_one_core
+    from towelsim.experiments.bench.bench_physics import pin_one_core
 
     from towelsim.sim import presets
 

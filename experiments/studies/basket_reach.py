@@ -12,7 +12,7 @@ two ways:
 It counts the executable grasps per cell, names the reasons of the others, and draws one map
 per height and way. Nothing is simulated: IK and collision checks only.
 
-    MUJOCO_GL=egl python -m towelsim.experiments.basket_reach --scene basket \\
+    MUJOCO_GL=egl python -m towelsim.experiments.studies.basket_reach --scene basket \\
         --out experiments/results/basket_reach
 """
 

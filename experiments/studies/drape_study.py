@@ -10,7 +10,7 @@ stiffness, i.e. the floor the mesh itself sets (a coarse triangulated membrane c
 into drape nodes finer than its cells). The published values the DC is set beside are in
 ``towelsim.sim.drape.PUBLISHED``.
 
-    python -m towelsim.experiments.drape_study --json experiments/results/drape/drape.json
+    python -m towelsim.experiments.studies.drape_study --json experiments/results/drape/drape.json
 """
 
 from __future__ import annotations
@@ -139,7 +139,7 @@ def run(args) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         doc = {
-            "command": "python -m towelsim.experiments.drape_study " + " ".join(args.argv),
+            "command": "python -m towelsim.experiments.studies.drape_study " + " ".join(args.argv),
             "machine": machine,
             "standard": args.standard,
             "wall_s": wall,

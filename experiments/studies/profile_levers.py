@@ -5,13 +5,13 @@ Two measurements, both from the same state for every lever:
 * ``steps PILE.npz``: the cost per step of a settled pile (a file saved by
   ``TowelScene.save`` or ``towelsim bench pick --pile-dir``), with MuJoCo's stage timers::
 
-      python -m towelsim.experiments.profile_levers steps PILE.npz --scene basket \\
+      python -m towelsim.experiments.studies.profile_levers steps PILE.npz --scene basket \\
           --towel towel --towels 20
 
 * ``tries``: one paired try per seeded pile under each lever alone (same pile, same camera
   noise, same grasp), its GN and wall time::
 
-      python -m towelsim.experiments.profile_levers tries --scene table \\
+      python -m towelsim.experiments.studies.profile_levers tries --scene table \\
           --towel square_towel --towels 2 --seeds 0 1
 
 Run it pinned to one core (``taskset -c 1``); the figures are for ratios within one run.
@@ -115,7 +115,7 @@ def steps_command(args) -> None:
 
 
 def tries_command(args) -> None:
-    from towelsim.experiments.bench_agreement import paired_try
+    from towelsim.experiments.bench.bench_agreement import paired_try
 
     from towelsim.sim.presets import REFERENCE
     from towelsim.sim.scene import make_pile
@@ -147,7 +147,7 @@ def tries_command(args) -> None:
 def main(argv=None) -> int:
     from pathlib import Path
 
-    from towelsim.experiments.bench_physics import pin_one_core
+    from towelsim.experiments.bench.bench_physics import pin_one_core
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="mode", required=True)

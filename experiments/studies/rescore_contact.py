@@ -8,7 +8,7 @@ runs made it and once with the carry to the scene's carry point before GN is rea
 were (drops under the constraint contact). It prints every pair and how the tries scored
 ``slipped`` in place were scored after the carry.
 
-    python -m towelsim.experiments.rescore_contact --piles 8 --tries 5 --towels 5 [--out F]
+    python -m towelsim.experiments.studies.rescore_contact --piles 8 --tries 5 --towels 5 [--out F]
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def presets(name: str):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from towelsim.experiments.bench_agreement import paired_chain
+    from towelsim.experiments.bench.bench_agreement import paired_chain
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--piles", type=int, default=8)

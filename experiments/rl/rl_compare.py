@@ -8,11 +8,11 @@ classes, mean return per episode.
 
 With ``--train-tries N`` and the optional ``[rl]`` extra (``pip install towelsim[rl]``:
 Stable-Baselines3) a PPO agent is trained for ``N`` pick tries on a pool of training piles
-(``towelsim.experiments.rl_ppo``: checkpointed in ``OUT/ppo`` every ``--eval-every``
+(``towelsim.experiments.rl.rl_ppo``: checkpointed in ``OUT/ppo`` every ``--eval-every``
 tries, where a learning-curve point is measured on held-out piles; the same command
 resumes a stopped run, ``--stop-after`` stops it with exit status 3) and evaluated like the
 rest as ``ppo``. It sees the depth image block-median decimated to 30 x 53. With
-``--graspmap-tries N`` (PyTorch) a grasp-quality map (``towelsim.experiments.rl_graspmap``)
+``--graspmap-tries N`` (PyTorch) a grasp-quality map (``towelsim.experiments.rl.rl_graspmap``)
 learns online from ``N`` of its own tries on the same training piles, checkpointed in
 ``OUT/graspmap``, and is evaluated as ``graspmap``. Each policy's evaluation is kept in
 ``OUT/eval/NAME.json`` and read back by a later run with the same environment settings,
@@ -25,7 +25,7 @@ has every evaluation try.
 
 Usage::
 
-    MUJOCO_GL=egl python -m towelsim.experiments.rl_compare --episodes 5 --num-towels 2 \\
+    MUJOCO_GL=egl python -m towelsim.experiments.rl.rl_compare --episodes 5 --num-towels 2 \\
         --pile-cache out/piles --out out/rl_compare [--train-tries 2000]
 """
 
@@ -192,7 +192,7 @@ def env_settings(args: argparse.Namespace) -> dict:
 
 
 def train_config(args: argparse.Namespace):
-    from towelsim.experiments.rl_ppo import TrainConfig
+    from towelsim.experiments.rl.rl_ppo import TrainConfig
 
     return TrainConfig(
         tries=args.train_tries,
@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     if (args.train_tries or args.graspmap_tries) and args.out is None:
         raise SystemExit("training needs --out (the learned policies are checkpointed there)")
     if args.train_tries:
-        from towelsim.experiments import rl_ppo
+        from towelsim.experiments.rl import rl_ppo
 
         rl_ppo.import_sb3()
         train_config(args).validate()
@@ -268,7 +268,7 @@ def _evaluated(args, name: str, trained: int, run: Callable[[], list[dict]]) -> 
 def _train(args, env: gym.Env, stop_at: float | None):
     """PPO trained (or resumed) in ``OUT/ppo``, with a learning-curve point every
     ``--eval-every`` tries on ``--curve-episodes`` held-out piles (their own seeds)."""
-    from towelsim.experiments import rl_ppo
+    from towelsim.experiments.rl import rl_ppo
 
     kwargs = env_kwargs(args)
     curve = _curve(env, args)
@@ -285,7 +285,7 @@ def _train(args, env: gym.Env, stop_at: float | None):
 def _train_graspmap(args, env: gym.Env, stop_at: float | None):
     """The grasp-quality map (``rl_graspmap``) learned (or resumed) in ``OUT/graspmap`` on
     the same training piles as PPO, in this process's environment."""
-    from towelsim.experiments import rl_graspmap
+    from towelsim.experiments.rl import rl_graspmap
 
     cfg = rl_graspmap.GraspMapConfig(
         tries=args.graspmap_tries,
@@ -308,7 +308,7 @@ def _train_graspmap(args, env: gym.Env, stop_at: float | None):
 def _curve(env: gym.Env, args) -> Callable[[Policy], dict] | None:
     """A learning-curve point: a policy on ``--curve-episodes`` held-out piles of their own
     seeds (``rl_ppo.CURVE_SEED_BASE + e``)."""
-    from towelsim.experiments import rl_ppo
+    from towelsim.experiments.rl import rl_ppo
 
     if not args.curve_episodes:
         return None
@@ -391,7 +391,7 @@ def _write(args, summaries, records, table, preset: str, training: dict | None) 
         "config": config,
     }
     if training:
-        from towelsim.experiments import rl_ppo
+        from towelsim.experiments.rl import rl_ppo
 
         curves = {name: rl_ppo.read_curve(args.out / name) for name in training}
         doc["training"] = {

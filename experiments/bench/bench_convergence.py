@@ -177,7 +177,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 # -- running -----------------------------------------------------------------------------------
 def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: str) -> list:
     """Both planners' tries on one seeded pile under ``condition`` (one row each)."""
-    from towelsim.experiments.bench_agreement import paired_try
+    from towelsim.experiments.bench.bench_agreement import paired_try
 
     from towelsim.sim.scene import make_pile
 
@@ -263,7 +263,7 @@ def run_condition(out: Path, condition: Condition, piles: int, stop_at: float | 
 
 def run_pile20(out: Path, condition: Condition, tries: int) -> None:
     """Time ``tries`` tries (the convex-wrinkle planner) on one 20-towel basket pile."""
-    from towelsim.experiments.bench_agreement import paired_try
+    from towelsim.experiments.bench.bench_agreement import paired_try
 
     from towelsim.sim.scene import make_pile
 

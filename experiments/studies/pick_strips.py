@@ -1,6 +1,6 @@
 """Frame strips of one successful and one failed try for the README.
 
-    MUJOCO_GL=egl python -m towelsim.experiments.pick_strips --out docs/images
+    MUJOCO_GL=egl python -m towelsim.experiments.studies.pick_strips --out docs/images
 
 Success: a grasp across the crease of a folded square towel (GN = 1). Failure: a grasp at
 the centre of the same towel lying flat, the paper's "flat top" failure (GN = 0). Both on

@@ -5,8 +5,9 @@ above by the D435 model, with the fold to grasp known: a grasp counts as on the 
 lies within 1 cm (3D) of the fold's full-height crest segment. The flat sheet's answer is a
 NoGrasp. Used by ``tests/test_fold_suite.py`` and, for the before/after table, by::
 
-    python -m towelsim.experiments.fold_suite --seeds 5
-    python -m towelsim.experiments.fold_suite --planners convex_wrinkle_2019grid convex_wrinkle
+    python -m towelsim.experiments.bench.fold_suite --seeds 5
+    python -m towelsim.experiments.bench.fold_suite \\
+        --planners convex_wrinkle_2019grid convex_wrinkle
 
 which prints, per planner, scene, camera distance and noise, how many seeded frames put the
 grasp on the crest and the median distance to it (cm).
