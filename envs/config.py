@@ -30,10 +30,10 @@ class TowelPickConfig:
         scene: "basket" or "table".
         towel: towel kind ("towel" = white towel, "square_towel" = white square towel).
         num_towels: towels dropped into the pile at every reset.
-        preset: physics preset name (``towelsim.sim.presets``); ``None`` = the default preset.
+        preset: physics preset name (``towelsim.presets``); ``None`` = the default preset.
         grasp_model: how cloth between the pads is held: ``"pinch"`` (the default) or
             ``"contact"`` (``towelsim.robot.grasp``).
-        generator: how the pile's towels are crumpled (``towelsim.sim.presets.GENERATORS``);
+        generator: how the pile's towels are crumpled (``towelsim.presets.GENERATORS``);
             ``None`` = the preset's.
         resolution: D435 depth mode, one of :data:`SENSOR_RESOLUTIONS` (848 x 480 default).
         decimation: the observed depth is the D435 frame decimated by this factor (median
@@ -136,7 +136,7 @@ class TowelPickConfig:
                 f"unknown grasp_model {self.grasp_model!r}; choose from {list(GRASP_MODELS)}"
             )
         if self.generator is not None:
-            from towelsim.sim.presets import hang_config
+            from towelsim.presets import hang_config
 
             hang_config(self.generator)  # refuses an unknown name
         width, height = self.resolution

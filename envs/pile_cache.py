@@ -17,7 +17,8 @@ from pathlib import Path
 
 import mujoco
 
-from towelsim.sim.scene import SceneConfig, TowelScene, make_pile
+from towelsim.sim.scene import SceneConfig, TowelScene
+from towelsim.world import build_scene, make_pile
 
 
 def default_directory() -> Path:
@@ -53,7 +54,7 @@ class PileSource:
         return scene
 
     def _cached(self, cfg: SceneConfig) -> TowelScene:
-        scene = TowelScene(cfg)  # compiling is cheap next to settling
+        scene = build_scene(cfg)  # compiling is cheap next to settling
         path = self.path_for(scene)
         if path.is_file():
             try:

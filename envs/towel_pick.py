@@ -10,11 +10,11 @@ import numpy as np
 from towelsim.planners.base import NoGrasp
 
 from towelsim.errors import SimulationUnstableError
+from towelsim.presets import get_preset
 from towelsim.robot.grasp import Picker
 from towelsim.runs.stack import StackSpec, build
 from towelsim.runs.trial import PickTry
 from towelsim.sensing.sensor import D435
-from towelsim.sim.presets import get_preset
 from towelsim.sim.scene import TowelScene
 
 from .actions import ViewGeometry, action_space, grasp_from_action
@@ -49,7 +49,7 @@ class TowelPickEnv(gym.Env):
     the pile re-settles. Cloth between the pads is held by the config's grasp model
     (``grasp_model``: ``pinch``, the default, a friction-limited pinch with Coulomb's
     limit, or ``contact``, MuJoCo's contact friction alone). The physics is the named
-    preset's (``towelsim.sim.presets``); nothing is scripted.
+    preset's (``towelsim.presets``); nothing is scripted.
 
     ## Action Space
 

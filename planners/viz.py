@@ -63,6 +63,17 @@ def plot_wrinkles(result: Grasp | NoGrasp, path: str | Path, min_size: int = 350
     return _save(plt, fig, path)
 
 
+def grasp_pictures(grasp, cloud, camera, run_dir: str | Path, name: str) -> dict[str, str]:
+    """One try's grasp as two pictures under ``run_dir``: ``NAME_cloud.png`` (the cloud with
+    its wrinkles and the grasp, Figure 9 b/e) and ``NAME_image.png`` (the grasp on the depth
+    image); their paths relative to ``run_dir``."""
+    run_dir = Path(run_dir)
+    cloud_png, image_png = f"{name}_cloud.png", f"{name}_image.png"
+    plot_wrinkles(grasp, run_dir / cloud_png)
+    plot_grasp_on_image(grasp, cloud, run_dir / image_png, camera=camera)
+    return {"cloud_png": cloud_png, "image_png": image_png}
+
+
 def _draw_grasp(ax, grasp: Grasp) -> None:
     import matplotlib.patches as patches
 

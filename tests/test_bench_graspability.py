@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from towelsim.experiments.bench import bench_graspability as bg
 
+from towelsim.known_cases import ACROSS, DOWN, case_scene
 from towelsim.robot.graspability import label_depths, label_grasp
-from towelsim.sim.known_cases import ACROSS, DOWN, case_scene
 
 
 def _args(tmp_path, **kw) -> argparse.Namespace:

@@ -13,11 +13,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from towelsim.known_cases import ACROSS, DOWN, crease_apex, crease_edge, lay_flat, lay_folded
 from towelsim.robot.arm import grasp_pose
 from towelsim.robot.grasp import PickConfig, Picker
 from towelsim.robot.outcome import Failure
-from towelsim.sim.known_cases import ACROSS, DOWN, crease_apex, crease_edge, lay_flat, lay_folded
 from towelsim.sim.scene import SceneConfig, TowelScene
+from towelsim.world import build_scene
 
 TABLE = 0.75
 #: the grasp model these tests are about
@@ -25,7 +26,7 @@ CONTACT = "contact"
 
 
 def table_scene(num_towels: int) -> TowelScene:
-    return TowelScene(
+    return build_scene(
         SceneConfig(scene="table", towel="square_towel", num_towels=num_towels, robot=True)
     )
 
@@ -209,7 +210,7 @@ def test_a_pinched_fold_carries_the_grip_force():
 def test_a_grasp_deep_on_the_near_side_of_the_basket_is_planned_from_the_bottom():
     # Chosen at the pre-grasp, the arm branch's forearm meets the near rim on the way down
     # (experiments/results/basket_reach); chosen at the grasp pose, the path clears it.
-    scene = TowelScene(SceneConfig(scene="basket", num_towels=0, robot=True))
+    scene = build_scene(SceneConfig(scene="basket", num_towels=0, robot=True))
     picker = Picker(scene)
     target = grasp_pose([0.0, -0.12, 0.04], DOWN, ACROSS)
     q0 = picker.robot.arm_q(scene.data)

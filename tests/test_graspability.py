@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from towelsim.known_cases import ACROSS, DOWN, case_scene
 from towelsim.robot.graspability import DOUBLE, HIT, MISS, label_grasp, pad_box
-from towelsim.sim.known_cases import ACROSS, DOWN, case_scene
 
 
 @pytest.mark.parametrize(("name", "outcome"), [("fold", HIT), ("flat", MISS), ("two_fold", DOUBLE)])

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from towelsim.errors import ConfigError
+from towelsim.presets import get_preset
 from towelsim.sim.hang import HangConfig, hanging_start
-from towelsim.sim.presets import get_preset
+from towelsim.world import build_scene, make_pile
 
 
 def test_the_hanging_start_holds_its_vertex_on_top_tilted_as_asked():
@@ -42,12 +43,11 @@ def _cfg(hang, seed=4):
 
 
 def test_a_hung_towel_hangs_below_its_held_vertex_and_is_seeded():
-    from towelsim.sim.scene import TowelScene
 
-    a, b = TowelScene(_cfg(HangConfig())), TowelScene(_cfg(HangConfig()))
+    a, b = build_scene(_cfg(HangConfig())), build_scene(_cfg(HangConfig()))
     pa, pb = a.drop_pose(0), b.drop_pose(0)
     np.testing.assert_array_equal(pa, pb)  # bit for bit
-    flat = TowelScene(_cfg(None)).drop_pose(0)
+    flat = build_scene(_cfg(None)).drop_pose(0)
     # a towel hanging from one vertex is far taller than it is wide; the pre-deformed
     # one lies nearly flat
     assert np.ptp(pa[:, 2]) > 0.15 > np.ptp(flat[:, 2])
@@ -55,21 +55,19 @@ def test_a_hung_towel_hangs_below_its_held_vertex_and_is_seeded():
 
 
 def test_a_hanging_pile_is_another_pile():
-    from towelsim.sim.scene import TowelScene
 
-    assert TowelScene(_cfg(None)).signature() != TowelScene(_cfg(HangConfig())).signature()
-    assert "hang" not in TowelScene(_cfg(None)).signature()  # old piles still load
+    assert build_scene(_cfg(None)).signature() != build_scene(_cfg(HangConfig())).signature()
+    assert "hang" not in build_scene(_cfg(None)).signature()  # old piles still load
 
 
 def test_a_pile_saved_and_loaded_drops_its_next_towel_as_the_pile_in_memory(tmp_path):
     """The intersection-free contact's vertex memory (``CONTACT_MEMORY``) is saved with the
     state: a run resumed from a checkpoint refills its pile as the run that went on does."""
-    from towelsim.sim.scene import TowelScene, make_pile
 
     cfg = _cfg(HangConfig(), seed=5)
     kept = make_pile(cfg)
     kept.save(tmp_path / "pile.npz")
-    loaded = TowelScene(cfg)
+    loaded = build_scene(cfg)
     loaded.load(tmp_path / "pile.npz")
     for scene in (kept, loaded):
         scene.park(0)
@@ -86,13 +84,12 @@ def test_a_hung_towel_drops_whichever_contact_it_was_hung_under(intersection_fre
     import logging
 
     from towelsim.sim import mujoco_log
-    from towelsim.sim.scene import TowelScene
 
     hang = HangConfig(intersection_free=intersection_free)
     cfg = get_preset("fast").scene_config(
         scene="basket", towel="towel", num_towels=1, seed=296076971, hang=hang
     )
-    scene = TowelScene(cfg)
+    scene = build_scene(cfg)
     pose = scene.drop_pose(0)
     with caplog.at_level(logging.WARNING, logger=mujoco_log.LOGGER.name):
         with scene.intersection_free():

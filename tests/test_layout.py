@@ -85,6 +85,33 @@ def test_the_core_imports_nothing_from_experiments():
     assert {m: d for m, d in offenders.items() if d} == {}
 
 
+#: the floors of the package, each importing only from floors below it (issue 40): the
+#: world (``towelsim.world``) is composed above sim, robot and sensing
+FORBIDDEN = {
+    "towelsim.sim": (
+        "towelsim.robot",
+        "towelsim.sensing",
+        "towelsim.world",
+        "towelsim.runs",
+        "towelsim.reporting",
+        "towelsim.presets",
+        "towelsim.known_cases",
+    ),
+    "towelsim.runs": ("towelsim.reporting", "towelsim.commands"),
+}
+
+
+@pytest.mark.parametrize("floor", sorted(FORBIDDEN))
+def test_a_floor_imports_nothing_from_the_floors_above_it(floor):
+    known = modules()
+    offenders = {
+        m: sorted(d for d in imports(m, p, known) if d.startswith(FORBIDDEN[floor]))
+        for m, p in known.items()
+        if m == floor or m.startswith(floor + ".")
+    }
+    assert {m: d for m, d in offenders.items() if d} == {}
+
+
 def test_the_planners_import_no_mujoco():
     for name, path in modules().items():
         if name.startswith("towelsim.planners"):

@@ -16,6 +16,7 @@ import pytest
 from towelsim.errors import ConfigError
 from towelsim.sim.multires import FinePatch, RefineConfig
 from towelsim.sim.towel_mesh import TowelMesh, coarse_support, lumped_masses, refine
+from towelsim.world import make_pile
 
 
 def _grid(nx: int = 7, ny: int = 5, h: float = 0.05) -> TowelMesh:
@@ -95,8 +96,7 @@ def test_bad_meshes_and_spacings_are_refused():
 # -- the patch in a scene -------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def pile():
-    from towelsim.sim.presets import get_preset
-    from towelsim.sim.scene import make_pile
+    from towelsim.presets import get_preset
 
     cfg = get_preset("coarse").scene_config(
         scene="table", towel="square_towel", num_towels=2, seed=3, robot=True
@@ -203,8 +203,8 @@ def test_the_fine_clothes_transient_decays(pile):
 
 
 def test_a_refined_try_is_deterministic_and_keeps_the_known_cases():
+    from towelsim.known_cases import run_case
     from towelsim.robot.grasp import PickConfig
-    from towelsim.sim.known_cases import run_case
 
     pick = PickConfig(refine=RefineConfig(spacing=0.015))
     fold = run_case("fold", pick)
@@ -215,8 +215,8 @@ def test_a_refined_try_is_deterministic_and_keeps_the_known_cases():
 
 
 def test_a_saved_pile_resumes_a_refined_try_bit_for_bit(tmp_path):
+    from towelsim.known_cases import ACROSS, DOWN, case_scene
     from towelsim.robot.grasp import PickConfig, Picker
-    from towelsim.sim.known_cases import ACROSS, DOWN, case_scene
 
     scene, point = case_scene("fold")
     scene.save(tmp_path / "pile.npz")

@@ -7,10 +7,10 @@ import dataclasses
 import pytest
 from towelsim.experiments import protocols
 
+from towelsim import presets
 from towelsim.errors import ConfigError
 from towelsim.paper.tables import overall, paper_tables
 from towelsim.runs.study import FIXED_TRIES, UNTIL_EMPTY, experiment_seeds
-from towelsim.sim import presets
 
 
 def test_paper_totals_are_the_published_ones():

@@ -9,6 +9,7 @@ import json
 import pytest
 
 from towelsim.cli import main
+from towelsim.world import build_scene
 
 FIELDS = {
     "try_index",
@@ -80,9 +81,9 @@ def test_pick_writes_one_json_line_per_try(tmp_path):
 
 def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):
     from towelsim.sensing.video import SideCamera
-    from towelsim.sim.scene import SceneConfig, TowelScene
+    from towelsim.sim.scene import SceneConfig
 
-    scene = TowelScene(SceneConfig(scene="table", num_towels=0))
+    scene = build_scene(SceneConfig(scene="table", num_towels=0))
     camera = SideCamera(scene.model, scene.data, [0.0, 0.0, 0.8], fps=20.0, size=(64, 48))
     for k in range(40):  # 0.2 s at 5 ms: 4 frames by rate, plus one for the new phase
         scene.step(1)
@@ -95,7 +96,7 @@ def test_side_camera_keeps_frames_at_its_rate_and_on_phase_changes(tmp_path):
 
 
 def test_scene_command_uses_the_chosen_physics_preset(tmp_path):
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     for preset in ("reference", "fast"):
         out = tmp_path / preset

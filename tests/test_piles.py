@@ -8,9 +8,9 @@ import json
 import mujoco
 import numpy as np
 
+from towelsim.presets import get_preset
 from towelsim.runs import piles
 from towelsim.runs.study import FIXED_TRIES, ExperimentSpec
-from towelsim.sim.presets import get_preset
 
 SPEC = ExperimentSpec(
     arm="highest_point",

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from towelsim.experiments.bench.bench_pinch import TOLERANCE, hanging_towel_scene, pullout
 
+from towelsim.known_cases import ACROSS, DOWN, case_scene, run_case
 from towelsim.robot.capture import PinchBox, capture, stack_friction, triangles_cross_box
 from towelsim.robot.grasp import PickConfig, Picker
 from towelsim.robot.outcome import Failure
 from towelsim.robot.pinch import PinchConfig
-from towelsim.sim.known_cases import ACROSS, DOWN, case_scene, run_case
 
 BOX = PinchBox(x_lo=-0.001, x_hi=0.001, half_width=0.01, length=0.04)
 

@@ -6,8 +6,8 @@ import dataclasses
 
 import pytest
 
+from towelsim import presets
 from towelsim.errors import ConfigError
-from towelsim.sim import presets
 
 
 def test_lookup_and_unknown_name():

@@ -17,8 +17,8 @@ import time
 
 import pytest
 
+from towelsim import presets
 from towelsim.cli import main
-from towelsim.sim import presets
 
 ARGS = ["reproduce", "--table", "6", "--towels", "1", "--seed", "3", "--quiet"]
 OUTCOME = ("try_index", "gn", "lifted", "failure", "grasp", "towels_before", "no_grasp_reason")

@@ -15,6 +15,7 @@ from towelsim.robot import arm as R
 from towelsim.robot import names as rn
 from towelsim.sim.layouts import LAYOUTS, get_layout
 from towelsim.sim.scene import SceneConfig, build_spec
+from towelsim.world import build_scene
 
 POS_TOL, ROT_TOL_DEG = 0.002, 2.0  # the tracker: "IK reaches a pose within 2 mm and 2°"
 
@@ -331,10 +332,9 @@ def test_config_validation():
 def test_finger_forces_ignore_cloth_contacts_away_from_the_fingers():
     """A flex side of a contact has geom -1; it must not be read as the last geom's body
     (a towel resting on the table once showed up as 8 N on the right finger)."""
-    from towelsim.sim.known_cases import lay_flat
-    from towelsim.sim.scene import TowelScene
+    from towelsim.known_cases import lay_flat
 
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
     lay_flat(scene)
     m, d = scene.model, scene.data
     assert any(c.flex[0] >= 0 or c.flex[1] >= 0 for c in d.contact[: d.ncon])

@@ -10,9 +10,10 @@ import pytest
 
 from towelsim.errors import ConfigError, SimulationUnstableError
 from towelsim.sim.layouts import LAYOUTS
-from towelsim.sim.scene import SceneConfig, SettleConfig, TowelScene, asset_path, make_pile
+from towelsim.sim.scene import SceneConfig, SettleConfig, asset_path
 from towelsim.sim.stability import FATAL_WARNINGS
 from towelsim.sim.towels import TOWEL_KINDS
+from towelsim.world import build_scene, make_pile
 
 QUICK = SettleConfig(max_time=1.0, drop_max_time=0.6)
 
@@ -20,7 +21,7 @@ QUICK = SettleConfig(max_time=1.0, drop_max_time=0.6)
 @pytest.mark.parametrize("scene", sorted(LAYOUTS))
 @pytest.mark.parametrize("towel", sorted(TOWEL_KINDS))
 def test_scene_compiles_and_steps_without_warnings(scene, towel):
-    s = TowelScene(SceneConfig(scene=scene, towel=towel, num_towels=2, seed=0, settle=QUICK))
+    s = build_scene(SceneConfig(scene=scene, towel=towel, num_towels=2, seed=0, settle=QUICK))
     s.drop_all()
     s.step(20)
     assert all(w.number == 0 for w in s.data.warning)
@@ -55,7 +56,7 @@ def test_different_seed_gives_a_different_pile():
 
 
 def test_parked_towels_stay_put():
-    s = TowelScene(SceneConfig(num_towels=3, seed=1))
+    s = build_scene(SceneConfig(num_towels=3, seed=1))
     s.place(0, s.drop_pose(0))
     s.step(40)
     for i in (1, 2):
@@ -63,7 +64,7 @@ def test_parked_towels_stay_put():
 
 
 def test_park_removes_a_towel_from_the_pile():
-    s = TowelScene(SceneConfig(num_towels=2, seed=1))
+    s = build_scene(SceneConfig(num_towels=2, seed=1))
     s.place(0, s.drop_pose(0))
     s.park(0)
     assert s.in_pile == []
@@ -71,7 +72,7 @@ def test_park_removes_a_towel_from_the_pile():
 
 
 def test_nan_state_raises_with_the_seed():
-    s = TowelScene(SceneConfig(num_towels=1, seed=42))
+    s = build_scene(SceneConfig(num_towels=1, seed=42))
     s.place(0, s.drop_pose(0))
     s.data.qvel[s.towels[0].dof[0, 0]] = np.nan
     with pytest.raises(SimulationUnstableError, match="seed=42") as info:
@@ -81,7 +82,7 @@ def test_nan_state_raises_with_the_seed():
 
 
 def test_escaped_vertices_raise():
-    s = TowelScene(SceneConfig(num_towels=1, seed=3))
+    s = build_scene(SceneConfig(num_towels=1, seed=3))
     pose = s.drop_pose(0)
     pose[0] += [0.0, 0.0, 10.0]  # one vertex far above the scene bounds
     s.place(0, pose)
@@ -90,7 +91,7 @@ def test_escaped_vertices_raise():
 
 
 def test_fatal_warning_raises():
-    s = TowelScene(SceneConfig(num_towels=1, seed=5))
+    s = build_scene(SceneConfig(num_towels=1, seed=5))
     s.place(0, s.drop_pose(0))
     warning = next(iter(FATAL_WARNINGS))
     s.data.warning[warning].number = 1  # as if MuJoCo had just warned
@@ -99,7 +100,7 @@ def test_fatal_warning_raises():
 
 
 def test_settle_detects_rest_and_motion():
-    s = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=2))
+    s = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=2))
     flat = np.column_stack([s.towels[0].flat, np.full(len(s.towels[0].flat), 0.7525)])
     s.place(0, flat)  # already lying on the table: settles almost at once
     info = s.settle()
@@ -122,7 +123,7 @@ def test_saved_pile_continues_bit_for_bit(tmp_path):
     cfg = SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=1)
     first = make_pile(cfg)
     first.save(tmp_path / "pile.npz")
-    second = TowelScene(cfg)
+    second = build_scene(cfg)
     second.load(tmp_path / "pile.npz")
     assert second.in_pile == first.in_pile
     assert second.settle_info == first.settle_info
@@ -134,15 +135,15 @@ def test_saved_pile_continues_bit_for_bit(tmp_path):
 
 def test_saved_pile_refuses_another_config(tmp_path):
     cfg = SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=1)
-    TowelScene(cfg).save(tmp_path / "pile.npz")
-    other = TowelScene(dataclasses.replace(cfg, seed=2))
+    build_scene(cfg).save(tmp_path / "pile.npz")
+    other = build_scene(dataclasses.replace(cfg, seed=2))
     with pytest.raises(ConfigError, match="saved for another scene"):
         other.load(tmp_path / "pile.npz")
 
 
 def test_saved_pile_of_another_mujoco_names_the_version(tmp_path, monkeypatch):
     cfg = SceneConfig(scene="table", towel="square_towel", num_towels=1, seed=1)
-    scene = TowelScene(cfg)
+    scene = build_scene(cfg)
     scene.save(tmp_path / "pile.npz")
     monkeypatch.setattr(mujoco, "__version__", "0.0.1")
     with pytest.raises(ConfigError, match=r"this is MuJoCo 0\.0\.1.*pip install -e . \"mujoco=="):
@@ -150,7 +151,7 @@ def test_saved_pile_of_another_mujoco_names_the_version(tmp_path, monkeypatch):
 
 
 def test_frozen_towel_holds_still_and_carries_the_towel_above():
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=3))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=3))
     scene.drop_all()
     scene.settle()
     below = int(np.argmin([scene.vertices(i)[:, 2].mean() for i in scene.in_pile]))
@@ -177,7 +178,7 @@ def test_settled_pile_sleeps_only_with_a_sleep_tolerance(tmp_path):
     assert (scene.data.tree_asleep >= 0).sum() == 0
     scene.set_sleep(True)
     scene.save(tmp_path / "pile.npz")
-    again = TowelScene(cfg)
+    again = build_scene(cfg)
     again.load(tmp_path / "pile.npz")
     assert again.sleep_enabled  # whether the pile may sleep is saved with it
     plain = make_pile(dataclasses.replace(cfg, physics=SceneConfig().physics))
@@ -213,7 +214,7 @@ def test_the_towels_export_as_meshes_with_their_ids(tmp_path, fmt):
 
     from towelsim.sim.meshes import export_meshes, towel_meshes
 
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=0))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=0))
     for i in range(2):
         scene.place(
             i,

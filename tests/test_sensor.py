@@ -17,13 +17,14 @@ from towelsim.sensing.sensor import (
     deproject,
     stereo_shadow,
 )
-from towelsim.sim.scene import SceneConfig, TowelScene
+from towelsim.sim.scene import SceneConfig
+from towelsim.world import build_scene
 
 
 @pytest.fixture(scope="module")
 def empty_table():
     """The table scene with no towel: the camera sees the table top 0.80 m below it."""
-    return TowelScene(SceneConfig(scene="table", num_towels=0))
+    return build_scene(SceneConfig(scene="table", num_towels=0))
 
 
 def test_d435_intrinsics_match_the_datasheet_fov():
@@ -123,7 +124,7 @@ def test_out_of_range_and_edges_are_invalid():
 
 
 def test_segmentation_labels_every_towel():
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=1))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=2, seed=1))
     scene.drop_all()
     ids = {t.flex_id: i for i, t in enumerate(scene.towels)}
     frame = D435(scene.model, D435Config(noise=None)).capture(scene.data, segmentation=ids)

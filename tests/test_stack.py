@@ -7,13 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from towelsim import planners
+from towelsim import planners, presets
 from towelsim.errors import ConfigError
 from towelsim.runs import campaign
 from towelsim.runs.stack import StackSpec, differences
 from towelsim.runs.trial import ReplanConfig, TrialRunner, drive
 from towelsim.sensing.sensor import D435Config
-from towelsim.sim import presets
+from towelsim.world import build_scene
 
 PILE = {"scene": "table", "towel": "square_towel", "num_towels": 2, "seed": 3}
 
@@ -159,9 +159,8 @@ def test_the_robot_is_a_setting_of_the_stack():
 
 def _unsettled(spec):
     """The spec's scene without dropping the pile (enough to look at the model)."""
-    from towelsim.sim.scene import TowelScene
 
-    return TowelScene(spec.scene)
+    return build_scene(spec.scene)
 
 
 def test_a_state_saved_before_the_arm_setting_keeps_its_signature():
@@ -189,9 +188,8 @@ def test_build_runs_a_planner_object_of_the_users():
             return NoGrasp("never grasps", self.name, code="test")
 
     spec = StackSpec.from_preset(**{**PILE, "num_towels": 1})  # no planner named
-    from towelsim.sim.scene import TowelScene
 
-    stack = build(spec, scene=TowelScene(spec.scene), planner=Nothing())
+    stack = build(spec, scene=build_scene(spec.scene), planner=Nothing())
     record = stack.runner.one_try(0)
     stack.close()
     assert (record.planner, record.failure, record.no_grasp_reason) == (

@@ -7,11 +7,12 @@ import pytest
 from towelsim.planners.base import CameraPose, Grasp
 
 from towelsim.errors import ConfigError
+from towelsim.known_cases import lay_flat
 from towelsim.robot.grasp import PickResult
 from towelsim.robot.outcome import Failure
 from towelsim.runs.trial import ReplanConfig, TrialRunner, without_axis
-from towelsim.sim.known_cases import lay_flat
-from towelsim.sim.scene import SceneConfig, TowelScene
+from towelsim.sim.scene import SceneConfig
+from towelsim.world import build_scene
 
 
 def test_without_axis_removes_the_points_near_the_grasp_axis_only():
@@ -44,7 +45,7 @@ class FencedPicker:
 
 @pytest.fixture(scope="module")
 def flat_towel():
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
     lay_flat(scene)
     return scene
 

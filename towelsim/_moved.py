@@ -23,8 +23,8 @@ MOVED: dict[str, str] = {
         "crumple": "sim.crumple",
         "layouts": "sim.layouts",
         "stability": "sim.stability",
-        "presets": "sim.presets",
-        "known_cases": "sim.known_cases",
+        "sim.presets": "presets",  # a preset joins sim's physics and robot's pick settings
+        "sim.known_cases": "known_cases",  # the known cases are laid out and picked
         "material_tests": "sim.material_tests",
         "robot_names": "robot.names",
         "grasp": "robot.grasp",

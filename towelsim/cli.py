@@ -70,7 +70,7 @@ SHARED_HELP: dict[str, str] = {
     "out": "output folder",
     "workers": "experiments run at once (processes)",
     "executor": "how experiments run in parallel: local processes or a Ray cluster",
-    "physics": "physics preset (towelsim.sim.presets)",
+    "physics": "physics preset (towelsim.presets)",
     "planner": "grasp planner (towelsim.planners.names())",
     "quiet": "no progress output",
     "tries": "pick tries",

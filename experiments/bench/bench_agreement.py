@@ -51,7 +51,7 @@ LEVERS: dict[str, dict] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.sim import presets
+    from towelsim import presets
 
     parser.add_argument("--fast", choices=presets.names(), default="fast")
     parser.add_argument("--reference", choices=presets.names(), default="reference")
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     import mujoco
     from towelsim.experiments.bench.bench_physics import pin_one_core
 
-    from towelsim.sim import presets
+    from towelsim import presets
 
     pin_one_core()
     if args.releases is not None:
@@ -170,7 +170,7 @@ def paired_chain(args, seed: int, fast, ref) -> list[dict]:
     """On one pile built under ``ref``, each try once under ``fast`` and once under ``ref``
     from the same state; the chain goes on from ``ref``'s outcome. ``args`` gives scene,
     towel, towels, tries and planner."""
-    from towelsim.sim.scene import make_pile
+    from towelsim.world import make_pile
 
     scene = make_pile(
         ref.scene_config(
@@ -191,7 +191,7 @@ def paired_chain(args, seed: int, fast, ref) -> list[dict]:
 
 
 def _unpaired(args, seed: int, fast, ref) -> list[dict]:
-    from towelsim.sim.scene import make_pile
+    from towelsim.world import make_pile
 
     records = {}
     for preset in (fast, ref):
@@ -286,7 +286,7 @@ def releases(args: argparse.Namespace) -> int:
 
     import mujoco
 
-    from towelsim.sim import presets
+    from towelsim import presets
 
     preset = presets.get_preset(args.reference)
     if args.mesh_spacing is not None:
@@ -345,7 +345,7 @@ def _portable_pile(out: Path, preset, args, seed: int):
     """The pile of ``seed``, loaded from its portable file (built and written first if
     missing), so every release starts from the same geometry."""
     from towelsim.sim.portable import load_geometry, save_geometry
-    from towelsim.sim.scene import TowelScene, make_pile
+    from towelsim.world import build_scene, make_pile
 
     cfg = preset.scene_config(
         scene=args.scene, towel=args.towel, num_towels=args.towels, seed=seed, robot=True
@@ -353,7 +353,7 @@ def _portable_pile(out: Path, preset, args, seed: int):
     path = out / f"pile_{seed}.npz"
     if not path.exists():
         save_geometry(make_pile(cfg), path)
-    scene = TowelScene(cfg)
+    scene = build_scene(cfg)
     load_geometry(scene, path)
     return scene
 

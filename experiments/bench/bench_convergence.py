@@ -50,6 +50,7 @@ import time
 from pathlib import Path
 
 from towelsim.sim.multires import RefineConfig
+from towelsim.world import make_pile
 
 #: the planners compared (both make one try on each pile)
 PLANNERS = ("highest_point", "convex_wrinkle")
@@ -89,7 +90,7 @@ class Condition:
 
     def preset(self):
         """The physics preset of the condition: :data:`PHYSICS` on its mesh, refined."""
-        from towelsim.sim.presets import get_preset
+        from towelsim.presets import get_preset
 
         base = get_preset(PHYSICS)
         pick = dataclasses.replace(base.pick, refine=self.refine)
@@ -179,8 +180,6 @@ def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: s
     """Both planners' tries on one seeded pile under ``condition`` (one row each)."""
     from towelsim.experiments.bench.bench_agreement import paired_try
 
-    from towelsim.sim.scene import make_pile
-
     preset = condition.preset()
     cfg = preset.scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
     t0 = time.perf_counter()
@@ -264,8 +263,6 @@ def run_condition(out: Path, condition: Condition, piles: int, stop_at: float | 
 def run_pile20(out: Path, condition: Condition, tries: int) -> None:
     """Time ``tries`` tries (the convex-wrinkle planner) on one 20-towel basket pile."""
     from towelsim.experiments.bench.bench_agreement import paired_try
-
-    from towelsim.sim.scene import make_pile
 
     path = out / "pile20.json"
     if path.exists():

@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import towelsim
-from towelsim.sim.presets import get_preset
+from towelsim.presets import get_preset
 
 #: (label, id, keyword arguments); the cache directory is filled in per run
 VARIANTS = (

@@ -51,7 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from towelsim.sim.presets import GENERATORS, get_preset
+from towelsim.presets import GENERATORS, get_preset
+from towelsim.world import make_pile
 
 #: the label's outcomes (``towelsim.robot.graspability``)
 OUTCOMES = ("hit", "double", "miss")
@@ -353,7 +354,6 @@ def agreement(args, depths: list[float]) -> int:
     from towelsim.runs.runfiles import read_tries
     from towelsim.runs.stack import build
     from towelsim.runs.study import ExperimentSpec
-    from towelsim.sim.scene import make_pile
 
     run_dir = args.agreement
     mapping = dict(pair.split("=", 1) for pair in args.planner_map.split(",") if pair)

@@ -20,7 +20,7 @@ import time
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.sim import presets
+    from towelsim import presets
 
     parser.add_argument(
         "--towels",
@@ -62,14 +62,14 @@ def measure(
     preset: str = "reference",
     mesh_spacing: float | None = None,
 ) -> dict:
-    from towelsim.sim.presets import get_preset
-    from towelsim.sim.scene import TowelScene
+    from towelsim.presets import get_preset
+    from towelsim.world import build_scene
 
     p = get_preset(preset)
     kwargs = {} if mesh_spacing is None else {"mesh_spacing": mesh_spacing}
     cfg = p.scene_config(scene=scene_name, towel=towel, num_towels=n, seed=seed, **kwargs)
     t0 = time.perf_counter()
-    scene = TowelScene(cfg)
+    scene = build_scene(cfg)
     build = time.perf_counter() - t0
     dt = scene.model.opt.timestep
     t0 = time.perf_counter()
@@ -104,7 +104,7 @@ def measure(
 def run(args: argparse.Namespace) -> int:
     import mujoco
 
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     preset = get_preset(args.physics)  # unknown names fail here, before any work
     mesh = preset.mesh_spacing if args.mesh_spacing is None else args.mesh_spacing

@@ -21,7 +21,7 @@ PHASES = ("pre_grasp", "descend", "close", "lift", "carry_out", "hold", "carry",
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from towelsim.sim import presets
+    from towelsim import presets
 
     parser.add_argument("--towels", type=int, nargs="+", default=[1, 5, 20])
     parser.add_argument("--tries", type=int, default=3)
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
     from towelsim.experiments.bench.bench_physics import pin_one_core
 
-    from towelsim.sim import presets
+    from towelsim import presets
 
     pin_one_core()
     chosen = [presets.get_preset(name) for name in args.physics]
@@ -91,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _pile(args, n: int, preset):
     """A settled pile (reused from ``--pile-dir`` when there), its state and build time."""
-    from towelsim.sim.presets import REFERENCE
-    from towelsim.sim.scene import TowelScene, make_pile
+    from towelsim.presets import REFERENCE
+    from towelsim.world import build_scene, make_pile
 
     # piles are built under the reference solver (the mesh is the preset's), so every
     # preset starts from the same state
@@ -110,7 +110,7 @@ def _pile(args, n: int, preset):
         path = args.pile_dir / name
     t0 = time.perf_counter()
     if path is not None and path.exists():
-        scene = TowelScene(base)
+        scene = build_scene(base)
         scene.load(path)
     else:
         scene = make_pile(base)

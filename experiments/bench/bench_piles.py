@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from towelsim.sim.presets import GENERATORS
+from towelsim.presets import GENERATORS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
 def scene_config(generator: str, scene: str, towel: str, towels: int, seed: int, physics: str):
     """The ``SceneConfig`` of one pile of ``generator``."""
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     return get_preset(physics).scene_config(
         generator, scene=scene, towel=towel, num_towels=towels, seed=seed
@@ -222,7 +222,7 @@ def summarise(rows: list[dict], generators: list[str]) -> dict:
 
 def default_generator() -> str:
     """The pile generator of the default preset."""
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     return get_preset().generator
 

@@ -10,7 +10,7 @@ Two measurements and four known cases, all under the pinch model (:mod:`towelsim
   for one layer across both pads is ``capacity = 2 μ_pad F_n`` with ``F_n`` the grip
   force measured at the capture; ``pullout_N`` is the pull at which the last binding let
   go. The same at half the grip force (the actuator's force limit halved) must give half.
-* **Known cases** (:mod:`towelsim.sim.known_cases`): a fold lifts one towel (GN 1), a flat towel
+* **Known cases** (:mod:`towelsim.known_cases`): a fold lifts one towel (GN 1), a flat towel
   none (GN 0), two towels folded together both (GN 2), and the fold with μ = 0 (pads and
   cloth) none.
 
@@ -68,9 +68,10 @@ def hanging_towel_scene(pinch_cfg=None):
     towel hanging flat between its pads, weightless; returns (scene, picker)."""
     from towelsim.robot.arm import top_down_pose
     from towelsim.robot.grasp import PickConfig, Picker
-    from towelsim.sim.scene import SceneConfig, TowelScene
+    from towelsim.sim.scene import SceneConfig
+    from towelsim.world import build_scene
 
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
     cfg = PickConfig(resettle=False, pinch=pinch_cfg) if pinch_cfg else PickConfig(resettle=False)
     picker = Picker(scene, cfg)
     result = picker.ik.solve(top_down_pose(HOLD_POINT, 0.0), symmetric=True)
@@ -120,9 +121,9 @@ def pullout(grip_force: float | None = None, rate: float = 10.0, pinch_cfg=None)
 
 def case_gn(name: str) -> int:
     """GN of a known case under the pinch model (``frictionless_fold``: the fold, μ = 0)."""
+    from towelsim.known_cases import run_case
     from towelsim.robot.grasp import PickConfig
     from towelsim.robot.pinch import PinchConfig
-    from towelsim.sim.known_cases import run_case
 
     if name == "frictionless_fold":
         return run_case("fold", PickConfig(pinch=PinchConfig(mu_pad=0.0, mu_cloth=0.0))).gn

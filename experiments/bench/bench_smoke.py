@@ -16,8 +16,8 @@ PHASES = ("pre_grasp", "descend", "close", "lift", "carry_out", "hold", "carry",
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
     from towelsim.runs.executors import default_workers
-    from towelsim.sim import presets
 
     parser.add_argument("--out", type=Path, default=Path("out/bench-smoke"))
     parser.add_argument("--workers", type=int, default=default_workers())

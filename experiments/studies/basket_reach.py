@@ -47,9 +47,10 @@ def reach_map(scene: str, heights, nx: int, ny: int, angles: int):
     """``(grid, rows)``: the grid axes and one dict per (point, angle, way)."""
     from towelsim.robot.arm import grasp_pose
     from towelsim.robot.grasp import Picker
-    from towelsim.sim.scene import SceneConfig, TowelScene
+    from towelsim.sim.scene import SceneConfig
+    from towelsim.world import build_scene
 
-    world = TowelScene(SceneConfig(scene=scene, num_towels=0, robot=True))
+    world = build_scene(SceneConfig(scene=scene, num_towels=0, robot=True))
     picker = Picker(world)
     roi = world.layout.roi
     xs = np.linspace(roi.lo[0] + 0.01, roi.hi[0] - 0.01, nx)

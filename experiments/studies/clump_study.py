@@ -46,8 +46,8 @@ def pile_stress(scene) -> tuple[float, float]:
 
 def lift_top_towel(scene, pick_cfg) -> dict:
     """Bind the towel with the pile's highest vertex to the pads there, lift, carry, count."""
+    from towelsim.known_cases import ACROSS, DOWN
     from towelsim.robot.grasp import Picker
-    from towelsim.sim.known_cases import ACROSS, DOWN
 
     top = max(scene.in_pile, key=lambda i: scene.vertices(i)[:, 2].max())
     vertex = int(np.argmax(scene.vertices(top)[:, 2]))
@@ -66,8 +66,8 @@ def lift_top_towel(scene, pick_cfg) -> dict:
 
 
 def study_pile(args, seed: int, contact: str) -> dict:
-    from towelsim.sim.presets import get_preset
-    from towelsim.sim.scene import make_pile
+    from towelsim.presets import get_preset
+    from towelsim.world import make_pile
 
     preset = get_preset(args.physics)
     physics = dataclasses.replace(preset.physics, intersection_free_drop=CONTACTS[contact])

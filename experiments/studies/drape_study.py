@@ -60,8 +60,8 @@ def cloths(args) -> list:
 
 def run_rows(args) -> list[dict]:
     """One row per (cloth, mesh, seed)."""
+    from towelsim.presets import get_preset
     from towelsim.sim.drape import ASTM_D4848, BS_5058, drape_test
-    from towelsim.sim.presets import get_preset
 
     base = BS_5058 if args.standard == "bs5058" else ASTM_D4848
     rows = []

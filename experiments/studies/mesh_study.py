@@ -61,8 +61,8 @@ def pile_rows(args, spacing: float, seed: int) -> list[dict]:
     """The tries on one seeded pile at one mesh spacing."""
     import dataclasses
 
+    from towelsim.presets import get_preset
     from towelsim.runs.stack import StackSpec, build
-    from towelsim.sim.presets import get_preset
 
     preset = dataclasses.replace(get_preset(args.physics), mesh_spacing=spacing)
     spec = StackSpec.from_preset(

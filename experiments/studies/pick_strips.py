@@ -6,7 +6,7 @@ Success: a grasp across the crease of a folded square towel (GN = 1). Failure: a
 the centre of the same towel lying flat, the paper's "flat top" failure (GN = 0). Both on
 the table, with the UR5e, at the default physics settings and grasp model (the pinch: the
 success is carried to the table's carry point beside it before GN is read); the known
-cases are those of ``tests/test_pinch.py`` (``towelsim.sim.known_cases``).
+cases are those of ``tests/test_pinch.py`` (``towelsim.known_cases``).
 """
 
 from __future__ import annotations
@@ -14,14 +14,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from towelsim.known_cases import ACROSS, DOWN, crease_edge, lay_flat, lay_folded
 from towelsim.robot.grasp import PickConfig, Picker
 from towelsim.sensing.video import SideCamera
-from towelsim.sim.known_cases import ACROSS, DOWN, crease_edge, lay_flat, lay_folded
-from towelsim.sim.scene import SceneConfig, TowelScene
+from towelsim.sim.scene import SceneConfig
+from towelsim.world import build_scene
 
 
 def record(case: str, out: Path) -> str:
-    scene = TowelScene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
+    scene = build_scene(SceneConfig(scene="table", towel="square_towel", num_towels=1, robot=True))
     if case == "success":
         lay_folded(scene, [0])
         target = crease_edge(scene)

@@ -27,8 +27,8 @@ STAGES = ("POSITION", "POS_COLLISION", "POS_MAKE", "CONSTRAINT")
 
 
 def _levers():
+    from towelsim.presets import REFERENCE
     from towelsim.robot.grasp import PickConfig
-    from towelsim.sim.presets import REFERENCE
     from towelsim.sim.scene import PhysicsConfig
 
     r = REFERENCE
@@ -76,10 +76,11 @@ def profile_steps(scene, steps: int) -> dict:
 
 
 def steps_command(args) -> None:
-    from towelsim.sim.presets import REFERENCE
-    from towelsim.sim.scene import PhysicsConfig, TowelScene
+    from towelsim.presets import REFERENCE
+    from towelsim.sim.scene import PhysicsConfig
+    from towelsim.world import build_scene
 
-    scene = TowelScene(
+    scene = build_scene(
         REFERENCE.scene_config(
             scene=args.scene,
             towel=args.towel,
@@ -117,8 +118,8 @@ def steps_command(args) -> None:
 def tries_command(args) -> None:
     from towelsim.experiments.bench.bench_agreement import paired_try
 
-    from towelsim.sim.presets import REFERENCE
-    from towelsim.sim.scene import make_pile
+    from towelsim.presets import REFERENCE
+    from towelsim.world import make_pile
 
     levers = _levers()
     names = args.levers or list(levers)

@@ -22,8 +22,8 @@ from pathlib import Path
 
 def presets(name: str):
     """(as committed: contact, read in place; the paper's reading: contact, carried)."""
+    from towelsim.presets import get_preset
     from towelsim.robot.outcome import GNConfig
-    from towelsim.sim.presets import get_preset
 
     base = get_preset(name)
     physics = dataclasses.replace(base.physics, intersection_free_drop=False)

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from towelsim.experiments.bench.bench_physics import pin_one_core
     from towelsim.experiments.bench.bench_pick import _pile
 
-    from towelsim.sim import presets
+    from towelsim import presets
 
     pin_one_core()
     fast = presets.FAST

@@ -39,7 +39,7 @@ def add_grasp_model(parser: argparse.ArgumentParser) -> None:
 
 
 def add_generator(parser: argparse.ArgumentParser) -> None:
-    from towelsim.sim import presets
+    from towelsim import presets
 
     parser.add_argument(
         "--generator",
@@ -55,8 +55,8 @@ def add_pick_stack(parser: argparse.ArgumentParser) -> None:
     """The options that choose a pick stack, shared by ``pick`` and ``view`` (the same
     arguments give the same pile and tries in both): scene, towel, towels, seed, planner,
     physics preset, grasp model."""
+    from towelsim import presets
     from towelsim.planners import registry
-    from towelsim.sim import presets
     from towelsim.sim.layouts import LAYOUTS
     from towelsim.sim.towels import TOWEL_KINDS
 

@@ -20,9 +20,9 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
     from towelsim.commands import add_generator, add_grasp_model, add_stop_after
     from towelsim.runs.executors import EXECUTORS, default_workers
-    from towelsim.sim import presets
     from towelsim.sim.layouts import LAYOUTS
     from towelsim.sim.towels import TOWEL_KINDS
 

@@ -22,9 +22,9 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
     from towelsim.commands import add_generator, add_grasp_model, add_stop_after
     from towelsim.runs.executors import EXECUTORS, default_workers
-    from towelsim.sim import presets
 
     parser.add_argument("--table", default="all", help="1..6, a comma list, or all (default)")
     parser.add_argument("--experiments", type=int, default=None, help="per table (paper: 10/5)")

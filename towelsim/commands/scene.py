@@ -17,9 +17,9 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from towelsim import presets
     from towelsim.commands import add_generator
     from towelsim.sensing.sensor import RESOLUTIONS
-    from towelsim.sim import presets
     from towelsim.sim.layouts import LAYOUTS
     from towelsim.sim.towels import TOWEL_KINDS
 
@@ -53,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     preset = get_preset(args.physics)
     cfg = preset.scene_config(
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from towelsim.commands import writable_dir
     from towelsim.sensing.outputs import write_frame, write_json
     from towelsim.sensing.sensor import D435, D435Config
-    from towelsim.sim.scene import make_pile
+    from towelsim.world import make_pile
 
     cfg = config_from_args(args)
     writable_dir(args.out)

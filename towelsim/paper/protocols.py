@@ -52,7 +52,7 @@ class ReproduceConfig:
         seed: seed of the whole run; every pile's seeds derive from it.
         physics: physics preset name (``None``: ``presets.DEFAULT_PRESET``).
         grasp_model: how cloth is held, ``pinch`` (the default) or ``contact``.
-        generator: how the towels are crumpled (``towelsim.sim.presets.GENERATORS``;
+        generator: how the towels are crumpled (``towelsim.presets.GENERATORS``;
             ``None``: the physics preset's).
         gallery: grasp pictures kept per outcome (success, failure) per experiment, in the
             first :data:`GALLERY_EXPERIMENTS` experiments of each table.
@@ -194,7 +194,7 @@ def compare_specs(cfg: CompareConfig) -> list[ExperimentSpec]:
 
 def _generator(name: str | None, physics: str) -> str:
     """The pile generator by name: ``name``, or the preset's."""
-    from towelsim.sim.presets import get_preset, hang_config
+    from towelsim.presets import get_preset, hang_config
 
     if name is None:
         return get_preset(physics).generator
@@ -203,6 +203,6 @@ def _generator(name: str | None, physics: str) -> str:
 
 
 def _preset_name(name: str | None) -> str:
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     return get_preset(name).name

@@ -1,7 +1,8 @@
 """Figures of a reproduction (matplotlib, headless Agg backend).
 
 * :func:`grasp_pictures` — one try's grasp: the cloud with wrinkles and grasp (Figure 9 b/e
-  style) and the grasp on the depth image (Figure 9 c/f, 13 b/f), via ``planners.viz``.
+  style) and the grasp on the depth image (Figure 9 c/f, 13 b/f); drawn by
+  ``towelsim.planners.viz``, where the runs that keep such pictures take it from.
 * :func:`gn_distribution` — the share of tries with GN = 0, 1, 2 per table, beside the paper's.
 * :func:`success_per_experiment` — each experiment's success rate with its Wilson interval,
   beside the paper's.
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from towelsim.planners.viz import grasp_pictures  # noqa: F401  (drawn where the planners are)
 from towelsim.reporting.stats import wilson
 
 SIM_COLOUR, PAPER_COLOUR = "tab:blue", "tab:grey"
@@ -28,17 +30,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def grasp_pictures(grasp, cloud, camera, run_dir: Path, name: str) -> dict[str, str]:
-    """Write ``NAME_cloud.png`` and ``NAME_image.png`` under ``run_dir``; relative paths."""
-    from towelsim.planners import viz
-
-    run_dir = Path(run_dir)
-    cloud_png, image_png = f"{name}_cloud.png", f"{name}_image.png"
-    viz.plot_wrinkles(grasp, run_dir / cloud_png)
-    viz.plot_grasp_on_image(grasp, cloud, run_dir / image_png, camera=camera)
-    return {"cloud_png": cloud_png, "image_png": image_png}
 
 
 def gn_distribution(sim: dict, paper: dict, path: Path) -> Path:

@@ -51,7 +51,7 @@ def identity(kind: str, specs: list[ExperimentSpec]) -> dict:
     the whole resolved settings of every experiment's stack (``towelsim.runs.stack``): a
     default changed between sessions (a preset's, the sensor's, a planner's, a towel
     kind's, the replanning's) must not mix into one run."""
-    from towelsim.sim.presets import get_preset
+    from towelsim.presets import get_preset
 
     presets = {s.physics: dataclasses.asdict(get_preset(s.physics)) for s in specs}
     presets = json.loads(json.dumps(presets))  # as read back from run.json (lists, not tuples)

@@ -29,6 +29,7 @@ import numpy as np
 from towelsim.errors import RunStopped
 from towelsim.runs import checkpoint, piles
 from towelsim.runs.study import FIXED_TRIES, ExperimentSpec
+from towelsim.world import build_scene, make_pile
 
 #: name of the try log in a run directory
 LOG = "tries.jsonl"
@@ -104,7 +105,6 @@ class _Job:
 
     def __init__(self, spec: ExperimentSpec, run_dir: Path, exp_dir: Path, report, deadline=None):
         from towelsim.runs.stack import build
-        from towelsim.sim.scene import TowelScene, make_pile
 
         spec.validate()
         self.spec, self.exp_dir, self.report = spec, exp_dir, report
@@ -123,7 +123,7 @@ class _Job:
             info = {**scene.settle_info, "reused": reused}
             self.result = ExperimentResult(spec, [], pile=info)
         else:
-            scene = TowelScene(cfg)
+            scene = build_scene(cfg)
             scene.load(exp_dir / saved["state"])
             self.result = ExperimentResult.from_dict(saved["result"])
         rng = np.random.default_rng(spec.camera_seed)
@@ -210,7 +210,7 @@ class _Job:
         outcome = "success" if record["gn"] == 1 else "failure"
         if sum(g["outcome"] == outcome for g in self.result.gallery) >= self.spec.gallery:
             return
-        from towelsim.reporting.figures import grasp_pictures
+        from towelsim.planners.viz import grasp_pictures
 
         name = f"gallery/{self.spec.key}_t{index:02d}"
         paths = grasp_pictures(grasp, cloud, camera, self.run_dir, name)

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from towelsim.runs import checkpoint
 from towelsim.runs.study import ExperimentSpec
+from towelsim.world import build_scene, make_pile
 
 PILES = "piles"
 SHARED = "shared.json"
@@ -58,14 +59,13 @@ def is_shared(run_dir: Path, spec: ExperimentSpec) -> bool:
 def settled_pile(run_dir: Path, spec: ExperimentSpec, cfg):
     """The experiment's settled pile and whether it was loaded (True) or built here."""
     from towelsim.errors import ConfigError
-    from towelsim.sim.scene import TowelScene, make_pile
 
     key = pile_id(spec)
     where = _dir(run_dir) / key
     path = where / "pile.npz"
     with checkpoint.exclusive(where):
         if path.exists():
-            scene = TowelScene(cfg)
+            scene = build_scene(cfg)
             try:
                 scene.load(path)
                 return scene, True

@@ -45,7 +45,7 @@ from towelsim.runs.experiment import LOG
 
 #: the contact sheet that the per-grasp pictures of ``gallery/`` are drawn into
 SHEET = "gallery.png"
-#: the per-grasp pictures (``towelsim.reporting.figures.grasp_pictures``)
+#: the per-grasp pictures (``towelsim.planners.viz.grasp_pictures``)
 PICTURES = "gallery"
 #: a palette re-encoding of a picture is kept only if no channel moves more than this
 MAX_PALETTE_ERROR = 16

@@ -4,7 +4,7 @@ A :class:`StackSpec` nests everything a try depends on: the scene (layout, towel
 pile size, pile seed, mesh, pre-deformation, physics, settling), the pick (motion, GN
 reading, grasp model and its pinch), the sensor (D435 mode and noise), the planner and its
 overrides, and the replanning around unreachable grasps. :meth:`StackSpec.from_preset`
-fills it from a physics preset (``towelsim.sim.presets``) the way every command does, and
+fills it from a physics preset (``towelsim.presets``) the way every command does, and
 :func:`build` turns it into the running stack (scene, picker, runner)::
 
     from towelsim.runs.stack import StackSpec, build
@@ -84,9 +84,9 @@ class StackSpec:
         """The spec of a preset (a name, a ``Preset`` or ``None`` for the default) for
         one pile; ``arm`` is the robot's ``RobotConfig`` (``None``: the scene's default
         mount and gripper), ``generator`` how its towels are crumpled
-        (``towelsim.sim.presets.GENERATORS``; ``None``: the preset's), the rest of the
+        (``towelsim.presets.GENERATORS``; ``None``: the preset's), the rest of the
         arguments as in the attributes."""
-        from towelsim.sim.presets import get_preset
+        from towelsim.presets import get_preset
 
         p = get_preset(preset)
         spec = cls(
@@ -205,7 +205,7 @@ def build(
     """
     from towelsim.robot.grasp import Picker
     from towelsim.runs.trial import TrialRunner
-    from towelsim.sim.scene import make_pile
+    from towelsim.world import make_pile
 
     spec.validate()
     if scene is None:

@@ -42,9 +42,9 @@ class ExperimentSpec:
         tries: the number of tries (fixed) or the most tries allowed (until empty).
         pile_seed: seed of the pile (``SceneConfig.seed``).
         camera_seed: seed of the camera-noise generator.
-        physics: name of the physics preset (``towelsim.sim.presets``).
+        physics: name of the physics preset (``towelsim.presets``).
         grasp_model: how cloth is held (``towelsim.robot.grasp.GRASP_MODELS``).
-        generator: how the pile's towels are crumpled (``towelsim.sim.presets.GENERATORS``;
+        generator: how the pile's towels are crumpled (``towelsim.presets.GENERATORS``;
             ``None``: the preset's). The protocols (``towelsim.paper.protocols``) name it, so
             that a run's identity says which it was.
         gallery: pictures kept per outcome (success / failure) in this experiment.

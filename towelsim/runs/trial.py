@@ -218,7 +218,7 @@ class TrialRunner:
         self.camera = D435(scene.model, camera)
         self.rng = rng if rng is not None else np.random.default_rng([scene.cfg.seed, 2])
         if picker is None:
-            from towelsim.sim.presets import get_preset
+            from towelsim.presets import get_preset
 
             picker = Picker(scene, get_preset().pick_config())
         self.picker = picker

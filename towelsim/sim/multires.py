@@ -55,7 +55,7 @@ import mujoco
 import numpy as np
 
 from towelsim.errors import ConfigError
-from towelsim.sim.scene import _set_ipc, compile_scene_spec, towel_material
+from towelsim.sim.scene import _set_ipc, towel_material
 from towelsim.sim.towel_mesh import TowelMesh, coarse_support, lumped_masses, refine
 
 
@@ -257,7 +257,7 @@ class FinePatch:
         if self.extend_spec is not None:
             self.extend_spec(spec, names_all)
         spec.memory = int(spec.memory + s.cfg.physics.memory_per_vertex * len(names_all))
-        return compile_scene_spec(spec)
+        return s.compile_spec(spec)
 
     def _enter(self, fm: mujoco.MjModel) -> None:
         """Copy the coarse state into the fine model and switch the scene to it."""

@@ -22,7 +22,7 @@ import sys
 import time
 from collections.abc import Callable
 from importlib import resources
-from typing import TYPE_CHECKING
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -35,9 +35,6 @@ from towelsim.sim.layouts import Layout, get_layout
 from towelsim.sim.mujoco_log import route_warnings
 from towelsim.sim.stability import StabilityMonitor
 from towelsim.sim.towels import TowelKind, get_towel_kind
-
-if TYPE_CHECKING:
-    from towelsim.robot.arm import RobotConfig
 
 route_warnings()  # MuJoCo's warnings to logging, not to MUJOCO_LOG.TXT
 
@@ -61,7 +58,7 @@ PARK_SPACING = 0.05
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsConfig:
-    """MuJoCo solver settings; the defaults are the *reference* (``towelsim.sim.presets`` names
+    """MuJoCo solver settings; the defaults are the *reference* (``towelsim.presets`` names
     these and the faster ones).
 
     Flex elasticity requires the ``discrete`` integrator; CG is the solver the issue
@@ -145,7 +142,8 @@ class SceneConfig:
     crumple: CrumpleConfig = dataclasses.field(default_factory=CrumpleConfig)
     physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
     settle: SettleConfig = dataclasses.field(default_factory=SettleConfig)
-    arm: RobotConfig | None = None
+    #: a ``towelsim.robot.arm.RobotConfig`` (typed loosely: ``towelsim.sim`` knows no robot)
+    arm: Any = None
     hang: HangConfig | None = None
 
     def validate(self) -> None:
@@ -243,13 +241,6 @@ def towel_material(flex, kind: TowelKind) -> None:
     flex.rgba = [0.9, 0.9, 0.88, 1.0]
 
 
-def compile_scene_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
-    """Compile a scene's spec (with or without the robot, whose compile note is muted)."""
-    from towelsim.robot.arm import compile_spec
-
-    return compile_spec(spec)
-
-
 @dataclasses.dataclass
 class TowelIndex:
     """Where one towel's vertices live in ``mjData``."""
@@ -264,37 +255,67 @@ class TowelIndex:
     edges: np.ndarray  # (nedge, 2) vertex pairs, local to this towel
 
 
+@dataclasses.dataclass
+class Composed:
+    """A scene's model as the parts above ``towelsim.sim`` composed it
+    (``towelsim.world.compose``): the spec (arena and towels from :func:`build_spec`, plus
+    whatever was attached), the compiled model, and what the scene keeps of the parts.
+
+    Attributes:
+        spec: the scene's spec, kept to build models derived from it (a fine patch's).
+        model: the compiled model.
+        robot: the arm's handle (``towelsim.robot.arm.RobotHandle``), if one was attached;
+            the scene puts it at its stand-by pose (``reset_home(model, data)``).
+        robot_config: the arm's settings (``towelsim.robot.arm.RobotConfig``), if attached.
+        compile: how a spec derived from ``spec`` is compiled.
+        compose: how another scene is composed the same way (``SceneConfig -> Composed``;
+            the hanging of a towel uses a one-towel scene).
+    """
+
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    robot: Any = None
+    robot_config: Any = None
+    compile: Callable[[mujoco.MjSpec], mujoco.MjModel] = dataclasses.field(
+        default=lambda spec: spec.compile()
+    )
+    compose: Callable[[SceneConfig], Composed] | None = None
+
+
+def compose_towels(cfg: SceneConfig) -> Composed:
+    """The arena and the towels alone (no camera, no robot): what ``towelsim.sim`` can make
+    by itself. A scene with the robot or the camera is composed by ``towelsim.world``."""
+    if cfg.robot:
+        raise ConfigError(
+            "a scene with the robot is composed above towelsim.sim: "
+            "use towelsim.world.build_scene(cfg) (or towelsim.world.make_pile)"
+        )
+    spec = build_spec(cfg)
+    return Composed(spec=spec, model=spec.compile(), compose=compose_towels)
+
+
 class TowelScene:
     """A compiled scene with its towels, able to drop them and settle the pile.
 
-    Use :func:`make_pile` for the common case (build, drop all, settle).
+    Build one with ``towelsim.world.build_scene(cfg)`` (the arena, the towels, the camera and,
+    with ``cfg.robot``, the arm), or drop and settle a whole pile with
+    ``towelsim.world.make_pile(cfg)``. ``TowelScene(cfg)`` alone makes the arena and the
+    towels (:func:`compose_towels`), for physics with no camera or robot.
     """
 
-    def __init__(self, cfg: SceneConfig):
+    def __init__(self, cfg: SceneConfig, composed: Composed | None = None):
         self.cfg = cfg
         self.layout: Layout = get_layout(cfg.scene)
         self.kind: TowelKind = get_towel_kind(cfg.towel)
-        self.spec = build_spec(cfg)
-        from towelsim.sensing.sensor import add_camera  # the camera belongs to the scene model
-
-        add_camera(self.spec, self.layout)
-        if cfg.robot:
-            from towelsim.robot.arm import attach_robot
-
-            attach_robot(self.spec, self.layout, cfg.arm)
-            _add_pinch_bindings(self.spec, cfg)
-        if cfg.robot:
-            from towelsim.robot.arm import compile_spec
-
-            self.model = compile_spec(self.spec)
-        else:
-            self.model = self.spec.compile()
+        composed = composed if composed is not None else compose_towels(cfg)
+        self.spec = composed.spec
+        self.model = composed.model
+        self.compile_spec = composed.compile
+        self._compose = composed.compose or compose_towels
         self.data = mujoco.MjData(self.model)
-        self.robot = None
-        if cfg.robot:
-            from towelsim.robot.arm import RobotHandle
-
-            self.robot = RobotHandle(self.model, self.robot_config.prefix)
+        self.robot = composed.robot
+        self.robot_config = composed.robot_config
+        if self.robot is not None:
             self.robot.reset_home(self.model, self.data)
         self.rng = np.random.default_rng(cfg.seed)
         mujoco.mj_forward(self.model, self.data)
@@ -474,7 +495,7 @@ class TowelScene:
         centred in x-y, lowest point at z = 0."""
         if self._hanger is None:
             one = dataclasses.replace(self.cfg, num_towels=1, robot=False, arm=None, hang=None)
-            self._hanger = Hanger(TowelScene(one), self.cfg.hang)
+            self._hanger = Hanger(TowelScene(one, self._compose(one)), self.cfg.hang)
         held = int(self.rng.integers(len(shape)))
         tilt = float(self.rng.uniform(0.0, self.cfg.hang.max_tilt))
         azimuth = float(self.rng.uniform(0.0, 2.0 * np.pi))
@@ -596,13 +617,6 @@ class TowelScene:
             self.model.opt.enableflags |= bit
         else:
             self.model.opt.enableflags &= ~bit
-
-    @property
-    def robot_config(self):
-        """The robot's ``RobotConfig``: ``cfg.arm``, or the scene's default."""
-        from towelsim.robot.arm import robot_config
-
-        return self.cfg.arm if self.cfg.arm is not None else robot_config(self.layout)
 
     @property
     def sleep_enabled(self) -> bool:
@@ -728,18 +742,6 @@ class TowelScene:
         return self.settle_info
 
 
-def _add_pinch_bindings(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
-    """The pinch grasp model's bindings (inactive), made once with the model."""
-    from towelsim.robot import names as rn
-    from towelsim.robot.pinch import add_binding_pool
-
-    nx, ny = get_towel_kind(cfg.towel).grid_count(cfg.mesh_spacing)
-    bodies = [f"{towel_name(i)}_{k}" for i in range(cfg.num_towels) for k in range(nx * ny)]
-    prefix = cfg.arm.prefix if cfg.arm is not None else rn.PREFIX
-    fingers = (rn.scoped(rn.LEFT_FINGER, prefix), rn.scoped(rn.RIGHT_FINGER, prefix))
-    add_binding_pool(spec, fingers, bodies)
-
-
 def _progress(enabled: bool, **kwargs):
     from tqdm.auto import tqdm
 
@@ -750,15 +752,15 @@ def _progress(enabled: bool, **kwargs):
     return tqdm(disable=not enabled or not sys.stderr.isatty(), leave=False, **kwargs)
 
 
-def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
-    """Build a scene, drop all its towels one by one and settle the pile.
+def settle_pile(scene: TowelScene, progress: bool = False) -> TowelScene:
+    """Drop all the scene's towels one by one and settle the pile (``towelsim.world.make_pile``
+    builds the scene and calls this).
 
     The pile is returned as :meth:`TowelScene.load` would give it back (its state, forwarded):
     right after the last step, the positions-derived quantities the camera renders would
     still be one step behind the state, and a pile saved and loaded (a checkpoint, a shared
     pile) would then take a different first picture than the same pile kept in memory.
     """
-    scene = TowelScene(cfg)
     wall = time.perf_counter()
     scene.drop_all(progress=progress)
     drop_sim = scene.data.time

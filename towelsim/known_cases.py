@@ -11,6 +11,7 @@ import numpy as np
 
 from towelsim.sim.crumple import CrumpleConfig, fold
 from towelsim.sim.scene import TowelScene
+from towelsim.world import build_scene
 
 #: top-down approach, fingers closing along world x (across a crease along y)
 DOWN, ACROSS = (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)
@@ -91,7 +92,7 @@ def case_scene(name: str, mesh_spacing: float = 0.03) -> tuple[TowelScene, np.nd
         robot=True,
         mesh_spacing=mesh_spacing,
     )
-    scene = TowelScene(cfg)
+    scene = build_scene(cfg)
     if layout == "flat":
         lay_flat(scene)
         return scene, np.array([0.0, 0.0, scene.layout.support_height + 0.003])
