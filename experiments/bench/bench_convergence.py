@@ -362,6 +362,12 @@ def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
     return out
 
 
+def planned_tries(name: str) -> int:
+    """The tries a condition is run for (its piles, one try per planner)."""
+    c = CONDITIONS.get(name)
+    return c.piles * len(PLANNERS) if c else MIN_TRIES
+
+
 def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict]:
     """(reference, default, the agreements behind the choice); see the module docstring."""
     uniform = sorted(
@@ -371,7 +377,8 @@ def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict
     checks: dict[str, dict] = {}
     reference = None
     for finer, coarser in zip(uniform, uniform[1:], strict=False):
-        if len(by_name[coarser]) < MIN_TRIES:
+        # both complete: the coarser a candidate (>= MIN_TRIES), the finer all its tries
+        if len(by_name[coarser]) < MIN_TRIES or len(by_name[finer]) < planned_tries(finer):
             continue
         check = agreement(by_name[finer], by_name[coarser])
         checks[f"{coarser} vs {finer}"] = check

@@ -1,0 +1,121 @@
+"""``towelsim bench convergence``: the report's JSON, the choice of reference and default,
+and resuming, on synthetic try rows (no simulation)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from towelsim.experiments.bench import bench_convergence as bc
+
+
+def _rows(name: str, caught: dict[str, float], piles: int, wall: float, seed: int = 0) -> list:
+    """Rows of condition ``name``: per planner a caught share (each catch a GN = 1)."""
+    c = bc.CONDITIONS[name]
+    rng = np.random.default_rng(seed)
+    rows = []
+    for pile_seed, towels, scene, towel in bc.pile_set(piles):
+        for planner in bc.PLANNERS:
+            hit = bool(rng.random() < caught[planner])
+            rows.append(
+                {
+                    "condition": name,
+                    "pile_spacing": c.pile_spacing,
+                    "grasp_spacing": c.grasp_spacing,
+                    "seed": pile_seed,
+                    "towels": towels,
+                    "scene": scene,
+                    "towel": towel,
+                    "planner": planner,
+                    "gn": 1 if hit else 0,
+                    "failure": "none" if hit else "empty_grasp",
+                    "caught": hit,
+                    "wall_s": wall,
+                    "sim_s": 3.0,
+                    "pile_s": 10.0,
+                }
+            )
+    return rows
+
+
+def _write(tmp_path, *groups) -> None:
+    for rows in groups:
+        path = bc.log_path(tmp_path, rows[0]["condition"])
+        with path.open("a") as f:
+            f.writelines(json.dumps(r) + "\n" for r in rows)
+
+
+CONVERGED = {"highest_point": 0.5, "convex_wrinkle": 0.6}
+
+
+def test_the_json_has_the_fields_the_issue_names(tmp_path):
+    _write(tmp_path, _rows("uniform_50mm", {"highest_point": 0.0, "convex_wrinkle": 0.1}, 30, 2))
+    s = bc.write_report(tmp_path, "experiments/results/some_run", tmp_path / "copy.json")
+    assert {"reference", "default", "protocol_run", "conditions", "pile20"} <= set(s)
+    c = s["conditions"]["uniform_50mm"]
+    assert c["grasp_spacing_mm"] == 50.0 and c["pile_spacing_mm"] == 50.0 and c["tries"] == 60
+    assert set(c["gn"]) == {"0", "1", "2+"} and sum(c["gn"].values()) == 60
+    assert set(c["planners"]) == set(bc.PLANNERS)
+    assert {"tries", "caught", "gn1"} <= set(c["planners"]["highest_point"])
+    assert isinstance(c["try_s_median"], float)
+    assert json.loads((tmp_path / "copy.json").read_text()) == s
+    assert (tmp_path / "summary.md").exists() and (tmp_path / "convergence.png").exists()
+    assert s["protocol_run"] == "experiments/results/some_run"
+
+
+def test_the_reference_is_the_finest_complete_mesh_that_agrees_with_the_next_finer(tmp_path):
+    _write(
+        tmp_path,
+        _rows("uniform_30mm", {"highest_point": 0.1, "convex_wrinkle": 0.1}, 30, 5, seed=1),
+        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
+        _rows("uniform_10mm", CONVERGED, 10, 300, seed=2),  # the same draws on its piles
+        _rows("multires_50_10", CONVERGED, 30, 20, seed=2),
+    )
+    s = bc.summary(tmp_path)
+    assert s["reference"] == "uniform_15mm"
+    assert s["default"] == "multires_50_10"  # cheaper than the reference, and agrees
+    assert not s["agreements"]["uniform_30mm vs uniform_15mm"]["agrees"]
+
+
+def test_no_reference_while_the_spot_check_is_unfinished_or_disagrees(tmp_path):
+    _write(
+        tmp_path,
+        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
+        _rows("uniform_10mm", CONVERGED, 4, 300, seed=2),  # 8 of its 20 tries
+    )
+    assert bc.summary(tmp_path)["reference"] is None
+    _write(tmp_path, _rows("uniform_10mm", {"highest_point": 1.0, "convex_wrinkle": 1.0}, 10, 1))
+    s = bc.summary(tmp_path)
+    assert s["reference"] is None and s["default"] is None
+
+
+def test_agreement_needs_both_planners_within_twelve_points():
+    a = _rows("uniform_15mm", CONVERGED, 30, 40, seed=2)
+    same = bc.agreement(a, a)
+    assert same["agrees"] and same["convex_wrinkle"]["gn1"]["difference"]["estimate"] == 0
+    shifted = [dict(r, gn=0, caught=False) if r["planner"] == "convex_wrinkle" else r for r in a]
+    check = bc.agreement(a, shifted)
+    assert not check["agrees"] and check["highest_point"]["caught"]["agrees"]
+
+
+def test_a_rerun_skips_the_piles_done_and_stops_before_a_pile_at_the_limit(tmp_path, monkeypatch):
+    done = _rows("uniform_50mm", CONVERGED, 2, 1)
+    _write(tmp_path, done)
+    ran = []
+    monkeypatch.setattr(
+        bc, "pile_rows", lambda c, seed, *a: ran.append(seed) or [dict(done[0], seed=seed)]
+    )
+    assert bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 4, None)
+    assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
+    assert not bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 6, stop_at=0.0)
+    assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
+
+
+def test_unknown_conditions_are_refused_before_anything_runs(tmp_path):
+    from towelsim.errors import ConfigError
+
+    parser = __import__("argparse").ArgumentParser()
+    bc.add_arguments(parser)
+    with pytest.raises(ConfigError, match="unknown conditions"):
+        bc.run(parser.parse_args(["--conditions", "uniform_7mm", "--out", str(tmp_path)]))
