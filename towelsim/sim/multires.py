@@ -327,30 +327,30 @@ class FinePatch:
         )
         return shift, self._deep_contacts()
 
+    def _flex_contacts(self, flexes: set[int]) -> np.ndarray:
+        """``dist`` of the towel-towel contacts (flex against flex) touching ``flexes``."""
+        d = self.scene.data
+        if d.ncon == 0:
+            return np.zeros(0)
+        pair = np.asarray(d.contact.flex)[: d.ncon]
+        dist = np.asarray(d.contact.dist)[: d.ncon]
+        both = (pair >= 0).all(axis=1)
+        touching = np.isin(pair, list(flexes)).any(axis=1)
+        return dist[both & touching]
+
     def deepest_contact(self, flexes: set[int]) -> float:
         """The deepest towel-towel contact (its ``dist``, m; 0 if none) touching ``flexes``."""
-        d = self.scene.data
-        deepest = 0.0
-        for c in d.contact[: d.ncon]:
-            f1, f2 = int(c.flex[0]), int(c.flex[1])
-            if f1 >= 0 and f2 >= 0 and (f1 in flexes or f2 in flexes):
-                deepest = min(deepest, float(c.dist))
-        return deepest
+        dist = self._flex_contacts(flexes)
+        return float(min(0.0, dist.min())) if len(dist) else 0.0
 
     def _deep_contacts(self) -> int:
         """Contacts of the fine cloth deeper than both the cloth's thickness (times
         ``deep_contact``) and the deepest the coarse cloth had there before: what the
         patch added."""
         s = self.scene
-        d = s.data
         limit = min(-self.cfg.deep_contact * s.kind.thickness, self._coarse_deepest) - 1e-4
-        fine = {r.index.flex_id for r in self.refined}
-        n = 0
-        for c in d.contact[: d.ncon]:
-            f1, f2 = int(c.flex[0]), int(c.flex[1])
-            if f1 >= 0 and f2 >= 0 and (f1 in fine or f2 in fine) and c.dist < limit:
-                n += 1
-        return n
+        dist = self._flex_contacts({r.index.flex_id for r in self.refined})
+        return int((dist < limit).sum())
 
     # -- the way back ------------------------------------------------------------------------
     def end(self) -> None:

@@ -147,16 +147,26 @@ def refine(
     midpoints: dict[tuple[int, int], int] = {}
     limit = spacing * np.sqrt(2.0) * (1.0 + 1e-9)
 
+    lengths: dict[tuple[int, int], float] = {}
+
     def length(e):
-        (ax, ay), (bx, by) = flat[e[0]], flat[e[1]]
-        return np.hypot(ax - bx, ay - by)
+        key = (e[0], e[1]) if e[0] < e[1] else (e[1], e[0])
+        value = lengths.get(key)
+        if value is None:
+            (ax, ay), (bx, by) = flat[key[0]], flat[key[1]]
+            value = lengths[key] = round(float(np.hypot(ax - bx, ay - by)), 12)
+        return value
 
     def longest(i):
         t = tris[i]
-        es = [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]
         # ties (a square's two diagonals cannot occur in one triangle; equal legs can)
         # broken by the edge's vertex ids, so both neighbours choose the same edge
-        return max(es, key=lambda e: (round(length(e), 12), tuple(sorted(e))))
+        best, best_key = None, None
+        for e in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
+            key = (length(e), (min(e), max(e)))
+            if best_key is None or key > best_key:
+                best, best_key = e, key
+        return best
 
     def midpoint(a, b):
         key = (min(a, b), max(a, b))
