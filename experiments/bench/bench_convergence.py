@@ -328,6 +328,18 @@ def condition_stats(rows: list[dict]) -> dict:
         if rows
         else None,
         "planners": planners,
+        # multi-resolution conditions: tries that ran on the fine patch, and those whose
+        # patch failed its check and ran coarse (reasons in the rows' "refinement")
+        "refined": sum(
+            bool(r.get("refinement", {}).get("added_vertices"))
+            and r["refinement"].get("fallback") is None
+            for r in rows
+        ),
+        "fallbacks": sum(
+            bool(r.get("refinement", {}).get("added_vertices"))
+            and r["refinement"].get("fallback") is not None
+            for r in rows
+        ),
     }
 
 
@@ -461,15 +473,16 @@ def markdown(s: dict) -> str:
         "planner on each seeded pile (3 and 5 towels, table and basket, both towel kinds).",
         "",
         "| condition | pile / grasp mesh | piles | tries | caught | GN 0/1/2+ | GN = 1 | "
-        "median try (s) | median pile (s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "median try (s) | median pile (s) | refined / fell back |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, c in s["conditions"].items():
         g = c["gn"]
         lines.append(
             f"| `{name}` | {c['pile_spacing_mm']:g} / {c['grasp_spacing_mm']:g} mm | "
             f"{c['piles']} | {c['tries']} | {pct(c['caught_ci'])} | {g['0']}/{g['1']}/{g['2+']} | "
-            f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} |"
+            f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} | "
+            f"{c['refined']} / {c['fallbacks']} |"
         )
     lines += ["", "| condition | planner | tries | caught | GN = 1 |", "|---|---|---|---|---|"]
     for name, c in s["conditions"].items():
