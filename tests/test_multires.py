@@ -137,7 +137,7 @@ def test_the_state_goes_to_the_fine_model_and_back_exactly(pile):
             )
         for i in set(pile.in_pile) - set(record["towels"]):
             np.testing.assert_array_equal(pile.vertices(i), before[i])
-        assert patch._deep_contacts() == 0  # the fine cloth adds no interpenetration
+        assert not any(patch._deep_contacts().values())  # no interpenetration added
         pile.step(20)
         moved = {r.towel: pile.vertices(r.towel)[r.mesh.is_coarse].copy() for r in patch.refined}
         refined = list(patch.refined)

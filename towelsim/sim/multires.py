@@ -32,7 +32,9 @@ its own coarse model, carrying the state over. Step by step (:meth:`FinePatch.be
    Then it is checked: no towel-towel contact deeper than the cloth is thick (or, where
    the coarse cloth already had deeper ones, than the deepest of those: the patch adds no
    interpenetration), and no kept vertex moved more than ``max_shift``. If the check
-   fails, the scene goes back to the
+   fails, the towels that failed it are left coarse and the rest tried again (``retries``,
+   once by default; the record lists them as ``dropped``); if it fails again, the scene
+   goes back to the
    coarse model as it was before step 1 and the try goes on coarse; the record says why
    (the *fallback*).
 
@@ -79,6 +81,8 @@ class RefineConfig:
             the constraint contact left interpenetrating (the known fold case's layers, 3 mm
             deep) it pushes layers through each other (41 contacts deeper than before in
             0.05 s), so the default relaxes under the try's own contact.
+        retries: after a failed check, try again this many times without the towels that
+            failed it (they stay coarse for the try); then fall back.
     """
 
     spacing: float = 0.01
@@ -88,12 +92,15 @@ class RefineConfig:
     max_shift: float = 0.01
     deep_contact: float = 1.0
     relax_intersection_free: bool = False
+    retries: int = 1
 
     def validate(self) -> None:
         if not 0.002 <= self.spacing <= 0.1:
             raise ConfigError(f"refine spacing must be within 2..100 mm, got {self.spacing}")
         if self.radius <= 0 or self.depth <= 0:
             raise ConfigError(f"refine radius and depth must be positive, got {self}")
+        if self.retries < 0:
+            raise ConfigError(f"refine retries must be >= 0, got {self.retries}")
         if self.relax_time < 0 or self.max_shift <= 0 or self.deep_contact <= 0:
             raise ConfigError(f"refine relax_time >= 0, max_shift and deep_contact > 0: {self}")
 
@@ -198,29 +205,52 @@ class FinePatch:
             sum(len(r.mesh.flat) - len(r.coarse_mesh.flat) for r in self.refined)
         )
         snapshot = s.snapshot()
+        self.record["dropped"] = []
+        for attempt in range(1 + self.cfg.retries):
+            failing, why = self._attempt()
+            if not failing:
+                return self.record
+            self._leave()
+            s.restore(snapshot)
+            keep = [r for r in self.refined if r.towel not in failing]
+            if attempt == self.cfg.retries or not keep:
+                break
+            # once more without the towels that failed the check (they stay coarse)
+            self.record["dropped"] += sorted(failing)
+            self.refined = keep
+            self.record["towels"] = [r.towel for r in keep]
+            self.record["added_vertices"] = int(
+                sum(len(r.mesh.flat) - len(r.coarse_mesh.flat) for r in keep)
+            )
+        self.refined = []
+        self.record["fallback"] = why
+        return self.record
+
+    def _attempt(self) -> tuple[set[int], str]:
+        """Enter the fine model for ``self.refined``, relax and check; the towels that
+        failed the check (empty if none) and why."""
+        s = self.scene
         self._coarse_deepest = self.deepest_contact(
             {s.towels[r.towel].flex_id for r in self.refined}
         )
         self._enter(self._fine_model())
-        shift, deep = self._relax()
+        shifts, deep = self._relax()
+        shift = max(shifts.values())
         self.record.update(
             relax_shift_m=round(shift, 5),
-            deep_contacts=deep,
+            deep_contacts=sum(deep.values()),
             deepest_before_m=round(self._coarse_deepest, 5),
         )
-        if shift > self.cfg.max_shift or deep:
-            why = (
-                f"kept vertex moved {1000 * shift:.1f} mm in the relaxation"
-                if shift > self.cfg.max_shift
-                else f"{deep} towel-towel contacts deeper than the cloth and than the coarse "
-                "cloth's after the relaxation"
+        moved = {t for t, d in shifts.items() if d > self.cfg.max_shift}
+        sunk = {t for t, n in deep.items() if n}
+        if moved:
+            return moved | sunk, f"kept vertex moved {1000 * shift:.1f} mm in the relaxation"
+        if sunk:
+            return sunk, (
+                f"{sum(deep.values())} towel-towel contacts deeper than the cloth and than the "
+                "coarse cloth's after the relaxation"
             )
-            self._leave()
-            s.restore(snapshot)
-            self.refined = []
-            self.record["fallback"] = why
-            return self.record
-        return self.record
+        return set(), ""
 
     def _fine_model(self) -> mujoco.MjModel:
         s = self.scene
@@ -302,8 +332,9 @@ class FinePatch:
         s.monitor.sync(fd)
         self.active = True
 
-    def _relax(self) -> tuple[float, int]:
-        """Relax the fine cloth; (largest kept-vertex displacement, deep contacts)."""
+    def _relax(self) -> tuple[dict[int, float], dict[int, int]]:
+        """Relax the fine cloth; per refined towel, the largest displacement of a kept
+        vertex and the deep contacts it is in."""
         s = self.scene
         kept = [s.vertices(r.towel)[r.mesh.is_coarse] for r in self.refined]
         steps = round(self.cfg.relax_time / s.model.opt.timestep)
@@ -321,36 +352,41 @@ class FinePatch:
                     _set_ipc(s.model, flexes, False)
                 s.set_sleep(sleep)
                 mujoco.mj_forward(s.model, s.data)
-        shift = max(
-            float(np.linalg.norm(s.vertices(r.towel)[r.mesh.is_coarse] - k0, axis=1).max())
+        shifts = {
+            r.towel: float(np.linalg.norm(s.vertices(r.towel)[r.mesh.is_coarse] - k0, axis=1).max())
             for r, k0 in zip(self.refined, kept, strict=True)
-        )
-        return shift, self._deep_contacts()
+        }
+        return shifts, self._deep_contacts()
 
-    def _flex_contacts(self, flexes: set[int]) -> np.ndarray:
-        """``dist`` of the towel-towel contacts (flex against flex) touching ``flexes``."""
+    def _flex_contacts(self, flexes: set[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The towel-towel contacts (flex against flex) touching ``flexes``: their flex
+        pairs (n, 2) and ``dist`` (n,)."""
         d = self.scene.data
         if d.ncon == 0:
-            return np.zeros(0)
+            return np.zeros((0, 2), dtype=int), np.zeros(0)
         pair = np.asarray(d.contact.flex)[: d.ncon]
         dist = np.asarray(d.contact.dist)[: d.ncon]
-        both = (pair >= 0).all(axis=1)
-        touching = np.isin(pair, list(flexes)).any(axis=1)
-        return dist[both & touching]
+        keep = (pair >= 0).all(axis=1) & np.isin(pair, list(flexes)).any(axis=1)
+        return pair[keep], dist[keep]
 
     def deepest_contact(self, flexes: set[int]) -> float:
         """The deepest towel-towel contact (its ``dist``, m; 0 if none) touching ``flexes``."""
-        dist = self._flex_contacts(flexes)
+        _, dist = self._flex_contacts(flexes)
         return float(min(0.0, dist.min())) if len(dist) else 0.0
 
-    def _deep_contacts(self) -> int:
-        """Contacts of the fine cloth deeper than both the cloth's thickness (times
+    def _deep_contacts(self) -> dict[int, int]:
+        """Per refined towel, its contacts deeper than both the cloth's thickness (times
         ``deep_contact``) and the deepest the coarse cloth had there before: what the
         patch added."""
         s = self.scene
         limit = min(-self.cfg.deep_contact * s.kind.thickness, self._coarse_deepest) - 1e-4
-        dist = self._flex_contacts({r.index.flex_id for r in self.refined})
-        return int((dist < limit).sum())
+        of_flex = {r.index.flex_id: r.towel for r in self.refined}
+        pair, dist = self._flex_contacts(set(of_flex))
+        deep = {r.towel: 0 for r in self.refined}
+        for f1, f2 in pair[dist < limit]:
+            for f in {int(f1), int(f2)} & set(of_flex):
+                deep[of_flex[f]] += 1
+        return deep
 
     # -- the way back ------------------------------------------------------------------------
     def end(self) -> None:
