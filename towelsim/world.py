@@ -76,11 +76,11 @@ def resolve(cfg: SceneConfig) -> World:
 def compose(cfg: SceneConfig) -> Composed:
     """The scene's model: arena and towels, camera, and the arm with its bindings."""
     world = resolve(cfg)
-    spec = build_spec(cfg)
+    spec = build_spec(cfg, world.layout, world.kind)
     add_camera(spec, world.layout)
     handle = None
     if world.robot is not None:
-        attach_robot(spec, world.layout, cfg.arm)
+        attach_robot(spec, world.layout, world.robot)
         prefix = world.robot.prefix if cfg.arm is not None else rn.PREFIX
         fingers = (rn.scoped(rn.LEFT_FINGER, prefix), rn.scoped(rn.RIGHT_FINGER, prefix))
         add_binding_pool(spec, fingers, world.towel_bodies)
@@ -94,6 +94,8 @@ def compose(cfg: SceneConfig) -> Composed:
         robot_config=world.robot,
         compile=compile_spec,
         compose=compose,
+        layout=world.layout,
+        kind=world.kind,
     )
 
 

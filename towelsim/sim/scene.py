@@ -176,11 +176,14 @@ def towel_name(index: int) -> str:
     return f"towel{index}"
 
 
-def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
-    """The scene as an ``MjSpec``: environment, physics options, parked towels."""
+def build_spec(
+    cfg: SceneConfig, layout: Layout | None = None, kind: TowelKind | None = None
+) -> mujoco.MjSpec:
+    """The scene as an ``MjSpec``: environment, physics options, parked towels; ``layout``
+    and ``kind``: ``cfg``'s, if already resolved (``towelsim.world.resolve``)."""
     cfg.validate()
-    layout = get_layout(cfg.scene)
-    kind = get_towel_kind(cfg.towel)
+    layout = layout or get_layout(cfg.scene)
+    kind = kind or get_towel_kind(cfg.towel)
     with resources.as_file(asset_path(layout.asset, "scene.xml")) as xml:
         spec = mujoco.MjSpec.from_file(str(xml))
     _set_options(spec, cfg.physics)
@@ -280,6 +283,9 @@ class Composed:
         default=lambda spec: spec.compile()
     )
     compose: Callable[[SceneConfig], Composed] | None = None
+    #: the scene's layout and towel kind as resolved for the composition (else looked up)
+    layout: Layout | None = None
+    kind: TowelKind | None = None
 
 
 def compose_towels(cfg: SceneConfig) -> Composed:
@@ -305,9 +311,9 @@ class TowelScene:
 
     def __init__(self, cfg: SceneConfig, composed: Composed | None = None):
         self.cfg = cfg
-        self.layout: Layout = get_layout(cfg.scene)
-        self.kind: TowelKind = get_towel_kind(cfg.towel)
         composed = composed if composed is not None else compose_towels(cfg)
+        self.layout: Layout = composed.layout or get_layout(cfg.scene)
+        self.kind: TowelKind = composed.kind or get_towel_kind(cfg.towel)
         self.spec = composed.spec
         self.model = composed.model
         self.compile_spec = composed.compile
