@@ -152,12 +152,15 @@ class FinePatch:
 
     # -- step 1 and 2: what to refine ------------------------------------------------------
     def towels_near(self, point: np.ndarray, axis: np.ndarray) -> list[int]:
-        """Towels in the pile (not frozen) with cloth in the refinement cylinder."""
+        """Towels in the pile (not frozen) with cloth in the refinement cylinder: a vertex
+        or a triangle's centroid in it (a coarse triangle can cross it with no vertex in)."""
         out = []
         for i in self.scene.in_pile:
             if i in self.scene.frozen:
                 continue
-            if self._inside(self.scene.vertices(i), point, axis).any():
+            x = self.scene.vertices(i)
+            cloth = np.concatenate([x, x[self.scene.triangles(i)].mean(axis=1)])
+            if self._inside(cloth, point, axis).any():
                 out.append(i)
         return out
 
