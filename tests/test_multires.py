@@ -230,3 +230,29 @@ def test_a_saved_pile_resumes_a_refined_try_bit_for_bit(tmp_path):
     }
     np.testing.assert_array_equal(scene.data.qpos, loaded.data.qpos)
     np.testing.assert_array_equal(scene.data.plastic, loaded.data.plastic)
+
+
+def test_a_towel_that_fails_the_check_is_left_coarse_and_the_rest_refined(pile, monkeypatch):
+    snapshot = pile.snapshot()
+    patch = _patch(pile, relax_time=0.0)
+    real = FinePatch._deep_contacts
+    calls = []
+
+    def first_towel_sinks(self):
+        deep = real(self)
+        if not calls:  # the first attempt: the first refined towel "sank"
+            deep[self.refined[0].towel] = 3
+        calls.append(dict(deep))
+        return deep
+
+    monkeypatch.setattr(FinePatch, "_deep_contacts", first_towel_sinks)
+    record = patch.begin(_top(pile), [0.0, 0.0, -1.0])
+    try:
+        assert len(calls) == 2 and record["fallback"] is None and patch.active
+        dropped = record["dropped"]
+        assert len(dropped) == 1 and dropped[0] not in record["towels"]
+        assert dropped[0] not in {r.towel for r in patch.refined}
+        assert pile.towels[dropped[0]].flex_id < len(pile.towels)  # its coarse flex
+    finally:
+        patch.abandon()
+        pile.restore(snapshot)
