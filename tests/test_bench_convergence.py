@@ -119,3 +119,16 @@ def test_unknown_conditions_are_refused_before_anything_runs(tmp_path):
     bc.add_arguments(parser)
     with pytest.raises(ConfigError, match="unknown conditions"):
         bc.run(parser.parse_args(["--conditions", "uniform_7mm", "--out", str(tmp_path)]))
+
+
+def test_coarse_meshes_that_agree_name_no_reference_while_finer_ones_are_unfinished(tmp_path):
+    same = {"highest_point": 0.1, "convex_wrinkle": 0.15}
+    _write(
+        tmp_path,
+        _rows("uniform_50mm", same, 30, 2, seed=4),
+        _rows("uniform_30mm", same, 30, 5, seed=4),
+        _rows("uniform_20mm", same, 5, 12, seed=4),  # under way
+    )
+    s = bc.summary(tmp_path)
+    assert s["agreements"]["uniform_50mm vs uniform_30mm"]["agrees"]  # reported
+    assert s["reference"] is None and s["default"] is None  # but it decides nothing

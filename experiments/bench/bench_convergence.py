@@ -18,9 +18,10 @@ with Wilson intervals, and the median try's wall time.
   spot check that says whether 1.5 cm is converged). ``multires_<pile>_<grasp>``: the pile
   dropped on the coarse mesh, the cloth near each grasp re-meshed to the grasp spacing
   (:mod:`towelsim.sim.multires`) from the approach until the lift has ended.
-* **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries that
-  agrees with the next finer uniform condition measured (the 1.5 cm with the 1 cm spot
-  check). *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
+* **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
+  agrees with the spot check (the 1.5 cm with the 1 cm); none while either is unfinished,
+  and none if they disagree (a finer mesh is needed). Coarser pairs are reported too.
+  *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
   share each differ from the other condition's by at most 12 points, with the 95 % interval
   of the difference (paired by pile over the piles both ran) including 0.
 * **Default**: the cheapest condition (median try wall time) with at least 60 tries that
@@ -381,21 +382,26 @@ def planned_tries(name: str) -> int:
 
 
 def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict]:
-    """(reference, default, the agreements behind the choice); see the module docstring."""
-    uniform = sorted(
-        (n for n in by_name if n in CONDITIONS and CONDITIONS[n].uniform),
-        key=lambda n: CONDITIONS[n].grasp_spacing,
+    """(reference, default, the agreements behind the choice); see the module docstring.
+
+    Only the finest pair of uniform meshes decides the reference: the finest uniform
+    condition defined (the spot check) must have all its tries and the next coarser one at
+    least :data:`MIN_TRIES`; if they agree the coarser is the reference, if not there is
+    none (a finer mesh is needed). Until both are complete there is none either, whatever
+    coarser pairs say (they are reported, for reading, not for choosing)."""
+    defined = sorted(
+        (n for n in CONDITIONS if CONDITIONS[n].uniform), key=lambda n: CONDITIONS[n].grasp_spacing
     )
     checks: dict[str, dict] = {}
+    for finer, coarser in zip(defined, defined[1:], strict=False):
+        if finer in by_name and coarser in by_name:
+            if len(by_name[coarser]) >= MIN_TRIES and len(by_name[finer]) >= planned_tries(finer):
+                checks[f"{coarser} vs {finer}"] = agreement(by_name[finer], by_name[coarser])
     reference = None
-    for finer, coarser in zip(uniform, uniform[1:], strict=False):
-        # both complete: the coarser a candidate (>= MIN_TRIES), the finer all its tries
-        if len(by_name[coarser]) < MIN_TRIES or len(by_name[finer]) < planned_tries(finer):
-            continue
-        check = agreement(by_name[finer], by_name[coarser])
-        checks[f"{coarser} vs {finer}"] = check
-        if check["agrees"] and reference is None:
-            reference = coarser
+    spot, candidate = defined[0], defined[1]
+    decisive = checks.get(f"{candidate} vs {spot}")
+    if decisive is not None and decisive["agrees"]:
+        reference = candidate
     default = None
     if reference is not None:
         agreeing = []
@@ -442,8 +448,9 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "pile20": pile20,
         "agreements": checks,
         "rule": (
-            f"reference: the finest uniform condition with >= {MIN_TRIES} tries that agrees with "
-            "the next finer uniform one; default: the cheapest condition (median try) with >= "
+            f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
+            "with the finer spot check (none while either is unfinished); default: the "
+            "cheapest condition (median try) with >= "
             f"{MIN_TRIES} tries that agrees with the reference; agrees: for both planners, the "
             f"caught and GN = 1 shares differ by at most {100 * MAX_DIFFERENCE:.0f} points and "
             "the 95 % interval of the difference (paired by pile) includes 0"
