@@ -306,9 +306,9 @@ class Picker:
                 pairs = self.pinch.bound_vertices(towel)
                 mu = self.pinch.bound[towel][1]
                 coarse = []
-                for side, v in pairs:
+                for side, v in pairs:  # each coarse vertex bound once, to the first side
                     for c in self.patch.coarse_vertices(towel, [v]):
-                        if (side, int(c)) not in coarse and all(k != c for _, k in coarse):
+                        if all(k != c for _, k in coarse):
                             coarse.append((side, int(c)))
                 moved[towel] = (coarse, mu)
                 del self.pinch.bound[towel]
