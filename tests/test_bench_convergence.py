@@ -112,6 +112,21 @@ def test_a_rerun_skips_the_piles_done_and_stops_before_a_pile_at_the_limit(tmp_p
     assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
 
 
+def test_shards_split_the_piles_between_processes(tmp_path, monkeypatch):
+    row = _rows("uniform_50mm", CONVERGED, 1, 1)[0]
+    ran = []
+    monkeypatch.setattr(
+        bc, "pile_rows", lambda c, seed, *a: ran.append(seed) or [dict(row, seed=seed)]
+    )
+    for k in (1, 0):
+        assert bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 5, None, (k, 2))
+    assert ran == [bc.SEED0 + 1, bc.SEED0 + 3, bc.SEED0, bc.SEED0 + 2, bc.SEED0 + 4]
+    assert bc.parse_shard("1/3") == (1, 3)
+    for bad in ("3/3", "1", "a/b"):
+        with pytest.raises(__import__("argparse").ArgumentTypeError):
+            bc.parse_shard(bad)
+
+
 def test_unknown_conditions_are_refused_before_anything_runs(tmp_path):
     from towelsim.errors import ConfigError
 

@@ -165,6 +165,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--pile20-tries", type=int, default=3, help="tries on the 20-towel pile")
     parser.add_argument(
+        "--shard",
+        type=parse_shard,
+        default=(0, 1),
+        metavar="K/N",
+        help="run only every N-th pile from the K-th (0-based), so that N processes can share "
+        "a condition's log (default 0/1: every pile)",
+    )
+    parser.add_argument(
         "--protocol-run",
         default=None,
         metavar="DIR",
@@ -233,15 +241,34 @@ def read_rows(out: Path) -> list[dict]:
     return rows
 
 
-def run_condition(out: Path, condition: Condition, piles: int, stop_at: float | None) -> bool:
-    """Run the piles of ``condition`` not yet in its log; False if ``stop_at`` came first."""
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"K/N"`` as (K, N), 0 <= K < N."""
+    try:
+        k, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--shard wants K/N, got {text!r}") from None
+    if not 0 <= k < n:
+        raise argparse.ArgumentTypeError(f"--shard K/N needs 0 <= K < N, got {text!r}")
+    return k, n
+
+
+def run_condition(
+    out: Path,
+    condition: Condition,
+    piles: int,
+    stop_at: float | None,
+    shard: tuple[int, int] = (0, 1),
+) -> bool:
+    """Run the piles of ``condition`` not yet in its log (only those of ``shard``, (K, N):
+    every N-th from the K-th); False if ``stop_at`` came first."""
     from towelsim.runs.checkpoint import unpack_file
 
     path = log_path(out, condition.name)
     unpack_file(path)  # a packed log is appended to plain
     done = {r["seed"] for r in read_rows(out) if r["condition"] == condition.name}
-    for seed, towels, scene, towel in pile_set(piles):
-        if seed in done:
+    k, n = shard
+    for j, (seed, towels, scene, towel) in enumerate(pile_set(piles)):
+        if seed in done or j % n != k:
             continue
         if stop_at is not None and time.time() >= stop_at:
             return False
@@ -607,7 +634,7 @@ def run(args: argparse.Namespace) -> int:
         stop_at = deadline(args.stop_after)
         for name in args.conditions:
             c = CONDITIONS[name]
-            finished &= run_condition(args.out, c, args.piles or c.piles, stop_at)
+            finished &= run_condition(args.out, c, args.piles or c.piles, stop_at, args.shard)
             if not finished:
                 break
         if finished and args.pile20:
