@@ -256,3 +256,29 @@ def test_a_towel_that_fails_the_check_is_left_coarse_and_the_rest_refined(pile, 
     finally:
         patch.abandon()
         pile.restore(snapshot)
+
+
+def test_a_relaxation_with_the_rest_frozen_moves_only_the_refined_cloth(pile):
+    snapshot = pile.snapshot()
+    before = {i: pile.vertices(i) for i in pile.in_pile}
+    contype = pile.model.flex_contype.copy()
+    patch = _patch(pile, relax_frozen=True, radius=0.02)
+    down = np.array([0.0, 0.0, -1.0])
+    # the premise: a grasp point whose patch takes one towel and leaves the other
+    top = pile.in_pile[-1]
+    centroids = pile.vertices(top)[pile.triangles(top)].mean(axis=1)
+    point = next(x for x in centroids if len(patch.towels_near(x, down)) == 1)
+    record = patch.begin(point, down)
+    try:
+        assert record["fallback"] is None and len(record["towels"]) == 1
+        rest = sorted(set(pile.in_pile) - set(record["towels"]))
+        for i in rest:  # held where it was while the refined cloth relaxed
+            np.testing.assert_array_equal(pile.vertices(i), before[i])
+        for r in patch.refined:
+            assert not np.array_equal(pile.vertices(r.towel)[r.mesh.is_coarse], before[r.towel])
+        assert pile.frozen == []  # given back as it was, contacts and all
+        flexes = [pile.towels[i].flex_id for i in rest]
+        np.testing.assert_array_equal(pile.model.flex_contype[flexes], contype[flexes])
+    finally:
+        patch.abandon()
+        pile.restore(snapshot)

@@ -157,10 +157,20 @@ def test_frozen_towel_holds_still_and_carries_the_towel_above():
     below = int(np.argmin([scene.vertices(i)[:, 2].mean() for i in scene.in_pile]))
     above = 1 - below
     before = [scene.vertices(i) for i in (below, above)]
+    start = scene.snapshot()
+    scene.step(100)
+    free = scene.vertices(above)  # where it goes with nothing frozen
+    scene.restore(start)
     scene.freeze([below])
     scene.step(100)
     assert np.abs(scene.vertices(below) - before[0]).max() < 1e-4  # immovable
-    assert np.abs(scene.vertices(above) - before[1]).max() < 5e-3  # still supported
+    # carried as the towel below would carry it, not sinking into it (both directions of
+    # the flex-flex contact: with one, 3 mm in 10 steps)
+    assert np.abs(scene.vertices(above) - free).max() < 5e-4
+    d = scene.data
+    pair = np.asarray(d.contact.flex)[: d.ncon]
+    dist = np.asarray(d.contact.dist)[: d.ncon][(pair >= 0).all(axis=1)]
+    assert dist.min() > -scene.kind.thickness
     contype = scene.model.flex_contype.copy()
     scene.unfreeze()
     assert scene.frozen == [] and not np.array_equal(contype, scene.model.flex_contype)

@@ -83,6 +83,10 @@ class RefineConfig:
             0.05 s), so the default relaxes under the try's own contact.
         retries: after a failed check, try again this many times without the towels that
             failed it (they stay coarse for the try); then fall back.
+        relax_frozen: during the relaxation, the towels not refined are frozen
+            (:meth:`~towelsim.sim.scene.TowelScene.freeze`: held where they are, touching
+            only the refined cloth), so that it costs what the refined cloth costs rather
+            than what the whole pile awake costs; ``False`` relaxes the whole pile.
     """
 
     spacing: float = 0.01
@@ -93,6 +97,7 @@ class RefineConfig:
     deep_contact: float = 1.0
     relax_intersection_free: bool = False
     retries: int = 1
+    relax_frozen: bool = False
 
     def validate(self) -> None:
         if not 0.002 <= self.spacing <= 0.1:
@@ -346,6 +351,11 @@ class FinePatch:
             s.set_sleep(False)
             flexes = [t.flex_id for k, t in enumerate(s.towels) if k in s.in_pile]
             ipc = self.cfg.relax_intersection_free
+            frozen = list(s.frozen)
+            if self.cfg.relax_frozen:
+                refined = {r.towel for r in self.refined}
+                held = sorted(set(frozen) | (set(s.in_pile) - refined))
+                s.freeze(held)
             if ipc:
                 _set_ipc(s.model, flexes, True)
             try:
@@ -353,6 +363,8 @@ class FinePatch:
             finally:
                 if ipc:
                     _set_ipc(s.model, flexes, False)
+                if self.cfg.relax_frozen:
+                    s.freeze(frozen) if frozen else s.unfreeze()
                 s.set_sleep(sleep)
                 mujoco.mj_forward(s.model, s.data)
         shifts = {
@@ -472,6 +484,10 @@ def _by_rest_centroid(coarse: TowelMesh, x: np.ndarray, inside, point, axis):
 #: model arrays that towelsim changes at run time, copied between the coarse and fine model
 _RUNTIME_MODEL = (
     "body_gravcomp",
+    "body_invweight0",
+    "dof_invweight0",
+    "dof_M0",
+    "dof_armature",
     "geom_friction",
     "geom_condim",
     "flex_contype",

@@ -45,6 +45,16 @@ STATE_FORMAT = 3
 #: Collision bits while some towels are frozen: frozen towels touch active towels only.
 _ACTIVE_BITS, _FROZEN_BITS = (1, 3), (2, 0)
 
+#: Inertia added to each degree of freedom of a frozen towel's vertices (kg), ~2,000 times
+#: a vertex's mass: held in place only between steps, a frozen towel would give way within
+#: each step under its own elastic forces and the cloth resting on it (nothing under it in
+#: the solve: its contacts with the container and other frozen towels are skipped), and
+#: the towel above would sink into it, 3 mm in 50 ms on a 5 cm mesh. MuJoCo reads a slide
+#: joint's inertia from ``dof_M0`` (set at compile time, armature included) and its
+#: contacts' regulariser from ``body_invweight0``/``dof_invweight0``: all three are set
+#: while frozen, the regulariser as for the static support that a frozen towel is.
+FROZEN_INERTIA = 1.0
+
 #: Per-vertex memory of MuJoCo's intersection-free (``ipc``) contact that its integration
 #: state (``mjSTATE_INTEGRATION``) leaves out: without it a pile saved and loaded drops its
 #: next towel differently from the pile kept in memory (3e-5 m after one drop of a
@@ -331,6 +341,7 @@ class TowelScene:
         self.frozen: list[int] = []
         self._unfrozen = (self.model.flex_contype.copy(), self.model.flex_conaffinity.copy())
         self._pinned: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._held: tuple | None = None  # what freeze() changed in the model, to restore
         self._hanger: Hanger | None = None
         self.settle_info: dict = {}
 
@@ -588,7 +599,20 @@ class TowelScene:
         if towels:
             qpos = np.concatenate([self.towels[i].qpos.ravel() for i in towels])
             dof = np.concatenate([self.towels[i].dof.ravel() for i in towels])
+            body = np.concatenate([np.ravel(self.towels[i].body) for i in towels])
             self._pinned = (qpos, d.qpos[qpos].copy(), dof)
+            self._held = (
+                dof,
+                body,
+                m.dof_M0[dof].copy(),
+                m.dof_armature[dof].copy(),
+                m.body_invweight0[body].copy(),
+                m.dof_invweight0[dof].copy(),
+            )
+            m.dof_M0[dof] += FROZEN_INERTIA
+            m.dof_armature[dof] += FROZEN_INERTIA
+            m.body_invweight0[body] = 0.0
+            m.dof_invweight0[dof] = 0.0
         mujoco.mj_forward(m, d)
 
     def unfreeze(self) -> None:
@@ -599,6 +623,11 @@ class TowelScene:
         m.flex_conaffinity[:] = conaffinity
         for i in self.frozen:
             m.body_gravcomp[self.towels[i].body] = 0.0
+        if self._held is not None:
+            dof, body, m0, armature, body_w, dof_w = self._held
+            m.dof_M0[dof], m.dof_armature[dof] = m0, armature
+            m.body_invweight0[body], m.dof_invweight0[dof] = body_w, dof_w
+            self._held = None
         self.frozen = []
         self._pinned = None
         mujoco.mj_forward(m, self.data)
