@@ -143,6 +143,7 @@ def test_deep_towels_are_frozen_for_the_try_and_thawed_after():
     scene = table_scene(2)
     lay_folded(scene, [0, 1])
     contype = scene.model.flex_contype.copy()
+    dof_m0 = scene.model.dof_M0.copy()
     cfg = PickConfig(
         resettle=False, freeze_depth=0.0, grasp_model=CONTACT
     )  # both towels lie below the grasp point
@@ -151,8 +152,9 @@ def test_deep_towels_are_frozen_for_the_try_and_thawed_after():
     picker.observer = lambda phase: frozen_during.append(list(scene.frozen))
     result = picker.pick(crease_apex(scene) + np.array([0.0, 0.0, 0.05]), DOWN, ACROSS)
     assert any(f == [0, 1] for f in frozen_during), frozen_during
-    assert scene.frozen == [] and result.gn == 0
+    assert scene.frozen == [] and result.gn == 0 and result.frozen == [0, 1]
     np.testing.assert_array_equal(scene.model.flex_contype, contype)
+    np.testing.assert_array_equal(scene.model.dof_M0, dof_m0)  # the inertia given back
 
 
 def test_resettle_frozen_thaws_the_deep_towels_after_the_resettle_where_they_were():

@@ -220,6 +220,7 @@ def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: s
                 "grasp": None if r.grasp is None else r.grasp.get("position"),
                 "warnings": r.mujoco_warnings,
                 "refinement": r.refinement,
+                "frozen": len(r.frozen),
             }
         )
     return rows

@@ -165,6 +165,8 @@ class PickResult:
     #: the multi-resolution patch of the try (``PickConfig.refine``): towels refined,
     #: vertices added, the fallback's reason if it ran coarse; empty if not refined
     refinement: dict = dataclasses.field(default_factory=dict)
+    #: towels frozen for the try (``PickConfig.freeze_depth``)
+    frozen: list[int] = dataclasses.field(default_factory=list)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -221,6 +223,7 @@ class Picker:
             self.pinch.engage_pads()
         if self.cfg.freeze_depth is not None:
             self._freeze_below(float(np.asarray(position)[2]) - self.cfg.freeze_depth)
+        frozen = list(self.scene.frozen)
         try:
             self._timed(walls, "pre_grasp", self._to_pre_grasp, plan["pre"], width)
             if self._touches_cloth():
@@ -280,6 +283,7 @@ class Picker:
             dragged=dragged,
             releases=releases,
             refinement=refinement,
+            frozen=frozen,
         )
 
     # -- multi-resolution cloth ---------------------------------------------------------------

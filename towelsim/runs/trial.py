@@ -74,6 +74,8 @@ class TryRecord:
     #: the try's multi-resolution patch (``PickConfig.refine``): towels refined, vertices
     #: added, the fallback's reason if it ran coarse; empty when not refined
     refinement: dict = dataclasses.field(default_factory=dict)
+    #: towels frozen for the try (``PickConfig.freeze_depth``; absent in older records)
+    frozen: list[int] = dataclasses.field(default_factory=list)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), default=jsonable)
@@ -190,6 +192,7 @@ class PickTry:
             slips=[r for r in result.releases if r["bindings_left"] == 0],
             mujoco_warnings=stability.warnings_since(self.scene.data, self.warnings_before),
             refinement=result.refinement,
+            frozen=result.frozen,
         )
         return self.record
 
