@@ -239,3 +239,32 @@ def test_the_towels_export_as_meshes_with_their_ids(tmp_path, fmt):
     back = trimesh.load(tmp_path / written[1], force="mesh", process=False)
     assert len(back.faces) == len(scene.triangles(1))
     np.testing.assert_allclose(back.bounds, meshes[1].bounds, atol=1e-6)
+
+
+def test_the_top_layer_is_meshed_at_its_own_spacing():
+    from towelsim.sim.scene import TopLayer
+    from towelsim.sim.towels import get_towel_kind
+
+    top = TopLayer(towels=1, spacing=0.02)
+    cfg = SceneConfig(
+        scene="table",
+        towel="square_towel",
+        num_towels=3,
+        seed=1,
+        mesh_spacing=0.05,
+        robot=True,
+        top_layer=top,
+    )
+    scene = build_scene(cfg)
+    counts = [len(scene.towels[i].flat) for i in range(3)]
+    kind = get_towel_kind("square_towel")
+    assert counts[:2] == [int(np.prod(kind.grid_count(0.05)))] * 2  # the last dropped: on top
+    assert counts[2] == int(np.prod(kind.grid_count(0.02))) > counts[0]
+    assert [cfg.spacing_of(i) for i in range(3)] == [0.05, 0.05, 0.02]
+    for bad in (TopLayer(towels=4), TopLayer(spacing=0.001)):
+        with pytest.raises(ConfigError, match="top_layer"):
+            dataclasses.replace(cfg, top_layer=bad).validate()
+    # a pile saved without a top layer keeps the signature it had before there was one
+    from towelsim.sim.scene import _config_text
+
+    assert "top_layer" not in _config_text(dataclasses.replace(cfg, top_layer=None))

@@ -27,7 +27,7 @@ from towelsim.errors import ConfigError
 from towelsim.robot.grasp import PickConfig
 from towelsim.sim.hang import HangConfig
 from towelsim.sim.multires import RefineConfig
-from towelsim.sim.scene import PhysicsConfig, SceneConfig, SettleConfig
+from towelsim.sim.scene import PhysicsConfig, SceneConfig, SettleConfig, TopLayer
 
 #: how the towels are crumpled before they drop (``towelsim bench piles`` compares them):
 #: ``predeform``, an isometric pre-deformation (``towelsim.sim.crumple``); ``hang``, the
@@ -51,6 +51,7 @@ class Preset:
     settle: SettleConfig = dataclasses.field(default_factory=SettleConfig)
     pick: PickConfig = dataclasses.field(default_factory=PickConfig)
     mesh_spacing: float = 0.03
+    top_layer: TopLayer | None = None
     generator: str = "predeform"
     description: str = ""
 
@@ -59,6 +60,7 @@ class Preset:
         (``generator``, :data:`GENERATORS`, replaces it); ``kwargs`` set the rest (scene,
         towel, num_towels, seed, robot, ...)."""
         kwargs.setdefault("mesh_spacing", self.mesh_spacing)
+        kwargs.setdefault("top_layer", self.top_layer)
         kwargs.setdefault("hang", hang_config(generator or self.generator))
         return SceneConfig(physics=self.physics, settle=self.settle, **kwargs)
 

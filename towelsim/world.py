@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from towelsim.robot import names as rn
 from towelsim.robot.arm import RobotConfig, RobotHandle, attach_robot, compile_spec, robot_config
 from towelsim.robot.pinch import add_binding_pool
@@ -45,7 +47,8 @@ class World:
         cfg: the settings as given.
         layout: the scene's layout (basket or table: support, drop region, camera mount).
         kind: the towel kind.
-        grid: vertices of a towel's grid (nx, ny) at ``cfg.mesh_spacing``.
+        grid: vertices of a towel's grid (nx, ny) at ``cfg.mesh_spacing`` (the top layer's
+            towels, ``cfg.top_layer``, have their own).
         robot: the arm's settings (``cfg.arm``, or the layout's default), ``None`` without it.
     """
 
@@ -58,8 +61,11 @@ class World:
     @property
     def towel_bodies(self) -> list[str]:
         """The vertex bodies of every towel, in towel order (``<towel>_<k>``)."""
-        nx, ny = self.grid
-        return [f"{towel_name(i)}_{k}" for i in range(self.cfg.num_towels) for k in range(nx * ny)]
+        return [
+            f"{towel_name(i)}_{k}"
+            for i in range(self.cfg.num_towels)
+            for k in range(int(np.prod(self.kind.grid_count(self.cfg.spacing_of(i)))))
+        ]
 
 
 def resolve(cfg: SceneConfig) -> World:

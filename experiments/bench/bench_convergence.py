@@ -17,7 +17,10 @@ with Wilson intervals, and the median try's wall time.
   one uniform mesh (5, 3, 2 and 1.5 cm with 30 piles, 60 tries; 1 cm with 10 piles, the
   spot check that says whether 1.5 cm is converged). ``multires_<pile>_<grasp>``: the pile
   dropped on the coarse mesh, the cloth near each grasp re-meshed to the grasp spacing
-  (:mod:`towelsim.sim.multires`) from the approach until the lift has ended.
+  (:mod:`towelsim.sim.multires`) from the approach until the lift has ended;
+  ``multires_<pile>_<grasp>_top<mm>``: the same with the pile's top towel (the last dropped)
+  on a ``<mm>`` mesh, so that the camera sees it as the uniform fine piles show it (the
+  issue's question: must the planner's view show grasp-scale wrinkles?).
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
   agrees with the spot check (the 1.5 cm with the 1 cm); none while either is unfinished,
   and none if they disagree (a finer mesh is needed). Coarser pairs are reported too.
@@ -51,6 +54,7 @@ import time
 from pathlib import Path
 
 from towelsim.sim.multires import RefineConfig
+from towelsim.sim.scene import TopLayer
 from towelsim.world import make_pile
 
 #: the planners compared (both make one try on each pile)
@@ -84,6 +88,7 @@ class Condition:
     piles: int = MIN_TRIES // len(PLANNERS)
     description: str = ""
     refine: RefineConfig | None = None
+    top_layer: TopLayer | None = None
 
     @property
     def uniform(self) -> bool:
@@ -95,7 +100,13 @@ class Condition:
 
         base = get_preset(PHYSICS)
         pick = dataclasses.replace(base.pick, refine=self.refine)
-        return dataclasses.replace(base, name=self.name, mesh_spacing=self.pile_spacing, pick=pick)
+        return dataclasses.replace(
+            base,
+            name=self.name,
+            mesh_spacing=self.pile_spacing,
+            pick=pick,
+            top_layer=self.top_layer,
+        )
 
 
 def _uniform(mm: int, piles: int = MIN_TRIES // len(PLANNERS), what: str = "") -> Condition:
@@ -104,19 +115,22 @@ def _uniform(mm: int, piles: int = MIN_TRIES // len(PLANNERS), what: str = "") -
     return Condition(f"uniform_{mm}mm", s, s, piles, text)
 
 
-def _multires(pile_mm: int, grasp_mm: int) -> Condition:
+def _multires(pile_mm: int, grasp_mm: int, top_mm: int | None = None) -> Condition:
     refine = RefineConfig(spacing=grasp_mm / 1000)
+    top = None if top_mm is None else TopLayer(towels=1, spacing=top_mm / 1000)
     text = (
-        f"dropped on a {pile_mm / 10:g} cm mesh; the cloth near each grasp re-meshed to "
-        f"{grasp_mm / 10:g} cm (radius {refine.radius * 100:g} cm) from the approach to the "
-        "end of the lift"
+        f"dropped on a {pile_mm / 10:g} cm mesh"
+        + ("" if top is None else f", its top towel on a {top_mm / 10:g} cm mesh")
+        + f"; the cloth near each grasp re-meshed to {grasp_mm / 10:g} cm (radius "
+        f"{refine.radius * 100:g} cm) from the approach to the end of the lift"
     )
     return Condition(
-        f"multires_{pile_mm}_{grasp_mm}",
+        f"multires_{pile_mm}_{grasp_mm}" + ("" if top is None else f"_top{top_mm}"),
         pile_mm / 1000,
         grasp_mm / 1000,
         description=text,
         refine=refine,
+        top_layer=top,
     )
 
 
@@ -132,6 +146,7 @@ CONDITIONS: dict[str, Condition] = {
         _multires(50, 10),
         _multires(30, 10),
         _multires(50, 15),
+        _multires(50, 10, top_mm=15),
     )
 }
 
@@ -205,6 +220,7 @@ def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: s
                 "condition": condition.name,
                 "pile_spacing": condition.pile_spacing,
                 "grasp_spacing": condition.grasp_spacing,
+                "top_spacing": None if condition.top_layer is None else condition.top_layer.spacing,
                 "seed": seed,
                 "towels": towels,
                 "scene": scene,
@@ -344,6 +360,9 @@ def condition_stats(rows: list[dict]) -> dict:
     return {
         "grasp_spacing_mm": round(1000 * first.get("grasp_spacing", float("nan")), 3),
         "pile_spacing_mm": round(1000 * first.get("pile_spacing", float("nan")), 3),
+        "top_spacing_mm": (
+            round(1000 * first["top_spacing"], 3) if first.get("top_spacing") else None
+        ),
         "tries": n,
         "piles": len({r["seed"] for r in rows}),
         "caught": caught,
@@ -514,7 +533,9 @@ def markdown(s: dict) -> str:
     for name, c in s["conditions"].items():
         g = c["gn"]
         lines.append(
-            f"| `{name}` | {c['pile_spacing_mm']:g} / {c['grasp_spacing_mm']:g} mm | "
+            f"| `{name}` | {c['pile_spacing_mm']:g}"
+            + (f" (top towel {c['top_spacing_mm']:g})" if c.get("top_spacing_mm") else "")
+            + f" / {c['grasp_spacing_mm']:g} mm | "
             f"{c['piles']} | {c['tries']} | {pct(c['caught_ci'])} | {g['0']}/{g['1']}/{g['2+']} | "
             f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} | "
             f"{c['refined']} / {c['fallbacks']} |"

@@ -14,6 +14,7 @@ from identical inputs.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -78,4 +79,4 @@ def _config(scene) -> dict:
         "seed": c.seed,
         "mesh_spacing": c.mesh_spacing,
         "robot": bool(c.robot),
-    }
+    } | ({} if c.top_layer is None else {"top_layer": dataclasses.asdict(c.top_layer)})

@@ -125,6 +125,15 @@ class SettleConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class TopLayer:
+    """The top of a pile meshed finer than the rest: the last ``towels`` towels dropped
+    (those that end on top, in view of the camera) at ``spacing`` (m)."""
+
+    towels: int = 1
+    spacing: float = 0.015
+
+
+@dataclasses.dataclass(frozen=True)
 class SceneConfig:
     """Everything that determines a pile.
 
@@ -141,6 +150,8 @@ class SceneConfig:
         hang: how the towels are crumpled before they drop: ``None``, the isometric
             pre-deformation alone (``crumple``); a ``HangConfig``, the pre-deformed towel
             then held by a seeded vertex and hung to rest (``towelsim.sim.hang``).
+        top_layer: the last towels dropped meshed at another spacing (:class:`TopLayer`);
+            ``None``: every towel at ``mesh_spacing``.
     """
 
     scene: str = "basket"
@@ -155,6 +166,14 @@ class SceneConfig:
     #: a ``towelsim.robot.arm.RobotConfig`` (typed loosely: ``towelsim.sim`` knows no robot)
     arm: Any = None
     hang: HangConfig | None = None
+    top_layer: TopLayer | None = None
+
+    def spacing_of(self, i: int) -> float:
+        """The mesh spacing of towel ``i`` (towels drop in index order)."""
+        top = self.top_layer
+        if top is not None and i >= self.num_towels - top.towels:
+            return top.spacing
+        return self.mesh_spacing
 
     def validate(self) -> None:
         if self.arm is not None:
@@ -167,6 +186,15 @@ class SceneConfig:
             raise ConfigError(f"num_towels must be within 0..50, got {self.num_towels}")
         if not 0.005 <= self.mesh_spacing <= 0.1:
             raise ConfigError(f"mesh_spacing must be within 5..100 mm, got {self.mesh_spacing}")
+        top = self.top_layer
+        if top is not None:
+            if not 0.005 <= top.spacing <= 0.1:
+                raise ConfigError(f"top_layer spacing must be within 5..100 mm, got {top.spacing}")
+            if not 1 <= top.towels <= max(1, self.num_towels):
+                raise ConfigError(
+                    f"top_layer towels must be within 1..num_towels ({self.num_towels}), "
+                    f"got {top.towels}"
+                )
         if self.physics.timestep <= 0:
             raise ConfigError(f"timestep must be positive, got {self.physics.timestep}")
 
@@ -197,10 +225,10 @@ def build_spec(
     with resources.as_file(asset_path(layout.asset, "scene.xml")) as xml:
         spec = mujoco.MjSpec.from_file(str(xml))
     _set_options(spec, cfg.physics)
-    nx, ny = kind.grid_count(cfg.mesh_spacing)
-    spec.memory = cfg.physics.memory_base + cfg.physics.memory_per_vertex * nx * ny * cfg.num_towels
+    vertices = sum(int(np.prod(kind.grid_count(cfg.spacing_of(i)))) for i in range(cfg.num_towels))
+    spec.memory = cfg.physics.memory_base + cfg.physics.memory_per_vertex * vertices
     for i in range(cfg.num_towels):
-        _add_towel(spec, kind, i, cfg.mesh_spacing)
+        _add_towel(spec, kind, i, cfg.spacing_of(i))
     return spec
 
 
@@ -811,7 +839,7 @@ def _config_text(cfg: SceneConfig) -> str:
     were first saved) appear only when set, so a state saved before them loads under
     their defaults."""
     text = repr(cfg)
-    for suffix in (", hang=None)", ", arm=None)"):  # fields added since, at their old value
+    for suffix in (", top_layer=None)", ", hang=None)", ", arm=None)"):  # added since
         if text.endswith(suffix):
             text = text[: -len(suffix)] + ")"
     return text
