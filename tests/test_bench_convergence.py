@@ -10,7 +10,9 @@ import pytest
 from towelsim.experiments.bench import bench_convergence as bc
 
 
-def _rows(name: str, caught: dict[str, float], piles: int, wall: float, seed: int = 0) -> list:
+def _rows(
+    name: str, caught: dict[str, float], piles: int, wall: float, seed: int = 0, pile: float = 10.0
+) -> list:
     """Rows of condition ``name``: per planner a caught share (each catch a GN = 1)."""
     c = bc.CONDITIONS[name]
     rng = np.random.default_rng(seed)
@@ -33,7 +35,7 @@ def _rows(name: str, caught: dict[str, float], piles: int, wall: float, seed: in
                     "caught": hit,
                     "wall_s": wall,
                     "sim_s": 3.0,
-                    "pile_s": 10.0,
+                    "pile_s": pile,
                 }
             )
     return rows
@@ -76,6 +78,19 @@ def test_the_reference_is_the_finest_complete_mesh_that_agrees_with_the_next_fin
     assert s["reference"] == "uniform_15mm"
     assert s["default"] == "multires_50_10"  # cheaper than the reference, and agrees
     assert not s["agreements"]["uniform_30mm vs uniform_15mm"]["agrees"]
+
+
+def test_the_default_pays_for_its_piles_too(tmp_path):
+    _write(
+        tmp_path,
+        _rows("uniform_20mm", CONVERGED, 30, 5, seed=2, pile=400.0),  # cheap tries, dear piles
+        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2, pile=600.0),
+        _rows("uniform_10mm", CONVERGED, 10, 300, seed=2, pile=3000.0),
+        _rows("multires_50_10", CONVERGED, 30, 20, seed=2, pile=10.0),
+    )
+    s = bc.summary(tmp_path)
+    assert s["reference"] == "uniform_15mm" and s["default"] == "multires_50_10"
+    assert s["conditions"]["uniform_20mm"]["cost_s_median"] == 5 + 400 / 2
 
 
 def test_no_reference_while_the_spot_check_is_unfinished_or_disagrees(tmp_path):

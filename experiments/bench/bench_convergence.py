@@ -27,8 +27,8 @@ with Wilson intervals, and the median try's wall time.
   *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
   share each differ from the other condition's by at most 12 points, with the 95 % interval
   of the difference (paired by pile over the piles both ran) including 0.
-* **Default**: the cheapest condition (median try wall time) with at least 60 tries that
-  agrees with the reference.
+* **Default**: the cheapest condition with at least 60 tries that agrees with the
+  reference; a try's cost is its wall time and its share of its pile's (:func:`try_costs`).
 
 Run it with ``--conditions`` naming what to run (several processes may run different
 conditions into the same ``--out`` at once: each condition has its own log,
@@ -370,6 +370,7 @@ def condition_stats(rows: list[dict]) -> dict:
         "caught_ci": wilson(caught, n).to_dict(),
         "gn1_ci": wilson(counts["1"], n).to_dict(),
         "try_s_median": round(statistics.median(r["wall_s"] for r in rows), 2) if rows else None,
+        "cost_s_median": round(statistics.median(try_costs(rows)), 2) if rows else None,
         "pile_s_median": round(
             statistics.median(r["pile_s"] for r in rows if r["planner"] == PLANNERS[0]), 1
         )
@@ -389,6 +390,17 @@ def condition_stats(rows: list[dict]) -> dict:
             for r in rows
         ),
     }
+
+
+def try_costs(rows: list[dict]) -> list[float]:
+    """What each try cost, its pile included: its wall time and its share of the pile's
+    (``pile_s`` over the tries made on that pile). A uniform fine mesh spends most of its
+    time dropping the pile, multi-resolution cloth in the try, so the try alone would
+    favour the first."""
+    per_pile: dict[int, int] = {}
+    for r in rows:
+        per_pile[r["seed"]] = per_pile.get(r["seed"], 0) + 1
+    return [r["wall_s"] + r.get("pile_s", 0.0) / per_pile[r["seed"]] for r in rows]
 
 
 def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
@@ -458,7 +470,7 @@ def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict
             check = agreement(by_name[reference], rows) if name != reference else {"agrees": True}
             checks.setdefault(f"{name} vs {reference}", check)
             if check["agrees"]:
-                agreeing.append((statistics.median(r["wall_s"] for r in rows), name))
+                agreeing.append((statistics.median(try_costs(rows)), name))
         default = min(agreeing)[1] if agreeing else None
     return reference, default, checks
 
@@ -497,7 +509,8 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
             "with the finer spot check (none while either is unfinished); default: the "
-            "cheapest condition (median try) with >= "
+            "cheapest condition (median cost of a try, its share of its pile's drop included) "
+            "with >= "
             f"{MIN_TRIES} tries that agrees with the reference; agrees: for both planners, the "
             f"caught and GN = 1 shares differ by at most {100 * MAX_DIFFERENCE:.0f} points and "
             "the 95 % interval of the difference (paired by pile) includes 0"
@@ -527,8 +540,8 @@ def markdown(s: dict) -> str:
         "planner on each seeded pile (3 and 5 towels, table and basket, both towel kinds).",
         "",
         "| condition | pile / grasp mesh | piles | tries | caught | GN 0/1/2+ | GN = 1 | "
-        "median try (s) | median pile (s) | refined / fell back |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "median try (s) | median pile (s) | median cost of a try (s) | refined / fell back |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, c in s["conditions"].items():
         g = c["gn"]
@@ -538,7 +551,7 @@ def markdown(s: dict) -> str:
             + f" / {c['grasp_spacing_mm']:g} mm | "
             f"{c['piles']} | {c['tries']} | {pct(c['caught_ci'])} | {g['0']}/{g['1']}/{g['2+']} | "
             f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} | "
-            f"{c['refined']} / {c['fallbacks']} |"
+            f"{c.get('cost_s_median')} | {c['refined']} / {c['fallbacks']} |"
         )
     lines += ["", "| condition | planner | tries | caught | GN = 1 |", "|---|---|---|---|---|"]
     for name, c in s["conditions"].items():
