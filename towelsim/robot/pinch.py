@@ -147,10 +147,14 @@ class Pinch:
         # eq ids: [side, body] for the vertices of every towel
         bodies = np.concatenate([t.body for t in scene.towels]) if scene.towels else np.zeros(0)
         self._eq = np.full((2, m.nbody), -1, dtype=int)
+        # the pool's equalities by what they connect (finger, vertex body), not by name: a
+        # name lookup per vertex and side costs ~3,000 lookups a switch on 20 towels
+        connect = np.flatnonzero(
+            (m.eq_type == mujoco.mjtEq.mjEQ_CONNECT) & (m.eq_objtype == mujoco.mjtObj.mjOBJ_BODY)
+        )
         for side in (0, 1):
-            for b in bodies.astype(int):
-                name = BINDING_NAME.format(side=side, vertex=m.body(b).name)
-                self._eq[side, b] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, name)
+            mine = connect[m.eq_obj1id[connect] == int(self.robot.fingers[side])]
+            self._eq[side, m.eq_obj2id[mine]] = mine
         if len(bodies) and (self._eq[:, bodies.astype(int)] < 0).any():
             raise ConfigError("the scene has no pinch bindings: build it with robot=True")
 
