@@ -5,7 +5,8 @@ Builds the pile of the arguments (the same seeded drop and settle as ``towelsim 
 the pick tries of ``towelsim pick`` with the same arguments, shown as they are simulated
 (the same seed gives the same tries: a replay of that pick); without, the pile is simulated
 on in the viewer (drag a towel with the mouse: double-click it, then Ctrl + right drag).
-The window stays open until it is closed, or for ``--seconds`` of wall time (for scripts).
+The window stays open until it is closed, or for ``--seconds`` of wall time once the tries
+are done (for scripts; the tries themselves are never cut short by it).
 
 The viewer needs a display: on a machine without one, run it under ``xvfb-run`` (the tests
 do) or it stops with exit status 2 before building anything.
@@ -26,7 +27,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--tries", type=int, default=0, help="pick tries to make and show (0: the pile only)"
     )
     parser.add_argument(
-        "--seconds", type=float, default=None, help="close the viewer after this long (wall)"
+        "--seconds",
+        type=float,
+        default=None,
+        help="close the viewer this long (wall) after the tries",
     )
 
 
@@ -51,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         # the D435's offscreen GL context is made before the viewer's (made after it, on
         # the same display, the two contexts' buffer swaps collide)
         stack.runner.camera.renderer  # noqa: B018
-    ends = None if args.seconds is None else time.monotonic() + args.seconds
+    ends = None  # set once the tries are done: a slow machine still shows them all
     with mujoco.viewer.launch_passive(scene.model, scene.data) as viewer:
 
         def open_() -> bool:
@@ -68,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
             record = stack.runner.one_try(k)
             print(f"try {k}: GN {record.gn}, {record.failure}", flush=True)
         stack.close()  # the D435's GL context, while the viewer's is still alive
+        if args.seconds is not None:
+            ends = time.monotonic() + args.seconds
         while open_():  # the pile, simulated on
             step_start = time.monotonic()
             scene.step(1)
