@@ -567,12 +567,30 @@ def markdown(s: dict) -> str:
         for p in PLANNERS:
             for share in ("caught", "gn1"):
                 d = check[p][share]["difference"]
+                interval = ""
+                if d.get("low") is not None and d["low"] == d["low"]:
+                    interval = f" [{100 * d['low']:+.0f}, {100 * d['high']:+.0f}]"
                 parts.append(
-                    f"{p} {share} {100 * (d['estimate'] or 0):+.1f} pt"
+                    f"{p} {share} {100 * (d['estimate'] or 0):+.1f} pt{interval}"
                     f"{'' if check[p][share]['agrees'] else ' (no)'}"
                 )
         verdict = "agrees" if check["agrees"] else "does not agree"
         lines.append(f"* {pair}: {verdict} ({'; '.join(parts)})")
+    widths = [
+        (check[p][share]["difference"]["high"] - check[p][share]["difference"]["low"]) / 2
+        for check in s["agreements"].values()
+        for p in PLANNERS
+        for share in ("caught", "gn1")
+        if check[p][share]["difference"].get("low") is not None
+    ]
+    if widths:
+        lines += [
+            "",
+            f"The power of these comparisons: their 95 % intervals reach "
+            f"±{100 * statistics.median(widths):.0f} points (median half-width), so "
+            "*agrees* means that no larger difference was seen, not that the shares are "
+            "equal.",
+        ]
     lines += [
         "",
         f"**Reference:** {s['reference'] or 'none yet'}. "
