@@ -61,6 +61,9 @@ def test_the_json_has_the_fields_the_issue_names(tmp_path):
     assert set(c["planners"]) == set(bc.PLANNERS)
     assert {"tries", "caught", "gn1"} <= set(c["planners"]["highest_point"])
     assert isinstance(c["try_s_median"], float)
+    kinds = c["by_kind"]
+    assert kinds["towel=square_towel"]["tries"] + kinds["towel=towel"]["tries"] == 60
+    assert kinds["towels=3"]["tries"] + kinds["towels=5"]["tries"] == 60
     assert json.loads((tmp_path / "copy.json").read_text()) == s
     assert (tmp_path / "summary.md").exists() and (tmp_path / "convergence.png").exists()
     assert s["protocol_run"] == "experiments/results/some_run"

@@ -66,6 +66,8 @@ PILE_KINDS = tuple(
     for scene in ("table", "basket")
     for towel in ("square_towel", "towel")
 )
+#: the values each pile attribute takes in the set (for the shares per kind of pile)
+KINDS, SCENES, SIZES = ("square_towel", "towel"), ("table", "basket"), ("3", "5")
 #: the first seed of the pile set (no committed run used seeds from here on)
 SEED0 = 5000
 #: the largest difference of two shares (caught, GN = 1) that counts as agreement
@@ -377,6 +379,16 @@ def condition_stats(rows: list[dict]) -> dict:
         if rows
         else None,
         "planners": planners,
+        # the shares per kind of pile: an aggregate that agrees can hide kinds that do not
+        "by_kind": {
+            f"{key}={value}": {
+                "tries": len(sub := [r for r in rows if str(r[key]) == value]),
+                "caught": sum(r["caught"] for r in sub),
+                "gn1": sum(r["gn"] == 1 for r in sub),
+            }
+            for key, values in (("towel", KINDS), ("scene", SCENES), ("towels", SIZES))
+            for value in values
+        },
         # multi-resolution conditions: tries that ran on the fine patch, and those whose
         # patch failed its check and ran coarse (reasons in the rows' "refinement")
         "refined": sum(
@@ -553,6 +565,19 @@ def markdown(s: dict) -> str:
             f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} | "
             f"{c.get('cost_s_median')} | {c['refined']} / {c['fallbacks']} |"
         )
+    kinds = [k for k in next(iter(s["conditions"].values()), {}).get("by_kind", {})]
+    if kinds:
+        lines += [
+            "",
+            "Caught per kind of pile (both planners; an aggregate that agrees can hide kinds "
+            "that do not):",
+            "",
+            "| condition | " + " | ".join(k.replace("=", " = ") for k in kinds) + " |",
+            "|---|" + "---|" * len(kinds),
+        ]
+        for name, c in s["conditions"].items():
+            cells = [f"{c['by_kind'][k]['caught']}/{c['by_kind'][k]['tries']}" for k in kinds]
+            lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
     lines += ["", "| condition | planner | tries | caught | GN = 1 |", "|---|---|---|---|---|"]
     for name, c in s["conditions"].items():
         for p, q in c["planners"].items():
