@@ -81,6 +81,9 @@ def test_the_reference_is_the_finest_complete_mesh_that_agrees_with_the_next_fin
     assert s["reference"] == "uniform_15mm"
     assert s["default"] == "multires_50_10"  # cheaper than the reference, and agrees
     assert not s["agreements"]["uniform_30mm vs uniform_15mm"]["agrees"]
+    prov = s["provisional"]  # for reading: every condition against the finest uniform one
+    assert prov["against"] == "uniform_15mm" and prov["checks"]["multires_50_10"]["agrees"]
+    assert not prov["checks"]["uniform_30mm"]["agrees"]
 
 
 def test_the_default_pays_for_its_piles_too(tmp_path):
@@ -128,6 +131,18 @@ def test_a_rerun_skips_the_piles_done_and_stops_before_a_pile_at_the_limit(tmp_p
     assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
     assert not bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 6, stop_at=0.0)
     assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
+
+
+def test_agreement_fails_where_towel_kinds_move_apart_under_the_same_aggregate():
+    a = _rows("uniform_15mm", {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 1)
+    # the same aggregate twice over: square towels always caught in A, towels in B
+    a = [dict(r, caught=r["towel"] == "square_towel") for r in a]
+    b = [dict(r, condition="uniform_50mm", caught=r["towel"] == "towel") for r in a]
+    check = bc.agreement(a, b)
+    assert check["highest_point"]["caught"]["agrees"]  # the shares agree per planner
+    assert not check["kinds"]["towel=towel"]["agrees"] and not check["agrees"]
+    assert check["kinds"]["scene=table"]["agrees"]  # both scenes as mixed as before
+    assert bc.agreement(a, a)["agrees"]
 
 
 def test_shards_split_the_piles_between_processes(tmp_path, monkeypatch):

@@ -26,7 +26,10 @@ with Wilson intervals, and the median try's wall time.
   and none if they disagree (a finer mesh is needed). Coarser pairs are reported too.
   *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
   share each differ from the other condition's by at most 12 points, with the 95 % interval
-  of the difference (paired by pile over the piles both ran) including 0.
+  of the difference (paired by pile over the piles both ran) including 0; and for each towel
+  kind and scene (what the paper's tables are made of) the interval of the difference in
+  the caught share, both planners pooled per pile, includes 0: an aggregate that agrees can
+  hide kinds that move in opposite directions.
 * **Default**: the cheapest condition with at least 60 tries that agrees with the
   reference; a try's cost is its wall time and its share of its pile's (:func:`try_costs`).
 
@@ -442,8 +445,38 @@ def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
             out[p][share] = {"difference": d.to_dict(), "agrees": ok}
             every &= ok
         out[p]["piles"] = len(both)
+    # the kinds of pile the paper's tables are made of: an aggregate that agrees can hide a
+    # towel kind or scene that does not; per kind the caught share of both planners,
+    # paired by pile, must have an interval that includes 0 (too few piles per kind for a
+    # cap on the difference to be more than noise)
+    out["kinds"] = {}
+    for key, values in (("towel", KINDS), ("scene", SCENES)):
+        for value in values:
+            kind = [s for s in seeds if _pile_attribute(rows_a, s, key) == value]
+            ca = [_caught(rows_a, s) for s in kind]
+            cb = [_caught(rows_b, s) for s in kind]
+            d = paired_difference(
+                [c for c, _ in ca], [n for _, n in ca], [c for c, _ in cb], [n for _, n in cb]
+            )
+            ok = not (len(kind) >= 2 and d.excludes_zero())
+            out["kinds"][f"{key}={value}"] = {
+                "difference": d.to_dict(),
+                "agrees": ok,
+                "piles": len(kind),
+            }
+            every &= ok
     out["agrees"] = every
     return out
+
+
+def _pile_attribute(rows: list[dict], seed: int, key: str) -> str:
+    return next(str(r[key]) for r in rows if r["seed"] == seed)
+
+
+def _caught(rows: list[dict], seed: int) -> tuple[int, int]:
+    """(tries that caught cloth, tries) on the pile of ``seed``, both planners."""
+    mine = [r for r in rows if r["seed"] == seed and r["planner"] in PLANNERS]
+    return sum(bool(r["caught"]) for r in mine), len(mine)
 
 
 def planned_tries(name: str) -> int:
@@ -518,6 +551,7 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "conditions": conditions,
         "pile20": pile20,
         "agreements": checks,
+        "provisional": provisional(by_name),
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
             "with the finer spot check (none while either is unfinished); default: the "
@@ -525,12 +559,44 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
             "with >= "
             f"{MIN_TRIES} tries that agrees with the reference; agrees: for both planners, the "
             f"caught and GN = 1 shares differ by at most {100 * MAX_DIFFERENCE:.0f} points and "
-            "the 95 % interval of the difference (paired by pile) includes 0"
+            "the 95 % interval of the difference (paired by pile) includes 0, and for each "
+            "towel kind and scene the interval of the difference in the caught share (both "
+            "planners, paired by pile) includes 0"
         ),
         "mujoco": mujoco.__version__,
         "physics": PHYSICS,
         "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
+
+
+def provisional(by_name: dict[str, list[dict]]) -> dict:
+    """Every condition against the finest uniform one with half its tries or more (the
+    spot check aside), for reading while the campaign runs: never used for choosing."""
+    spot = min((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
+    ready = [
+        n
+        for n in by_name
+        if n != spot
+        and n in CONDITIONS
+        and CONDITIONS[n].uniform
+        and len(by_name[n]) >= planned_tries(n) // 2
+    ]
+    if not ready:
+        return {}
+    finest = min(ready, key=_spacing)
+    return {
+        "against": finest,
+        "tries": len(by_name[finest]),
+        "checks": {
+            n: agreement(by_name[finest], rows)
+            for n, rows in sorted(by_name.items(), key=lambda kv: _order(kv[0]))
+            if n != finest
+        },
+    }
+
+
+def _spacing(name: str) -> float:
+    return CONDITIONS[name].grasp_spacing
 
 
 def _order(name: str) -> tuple:
@@ -599,12 +665,38 @@ def markdown(s: dict) -> str:
                     f"{p} {share} {100 * (d['estimate'] or 0):+.1f} pt{interval}"
                     f"{'' if check[p][share]['agrees'] else ' (no)'}"
                 )
+        for kind, k in check.get("kinds", {}).items():
+            if not k["agrees"]:
+                d = k["difference"]
+                parts.append(
+                    f"caught on {kind.replace('=', ' = ')} {100 * d['estimate']:+.1f} pt "
+                    f"[{100 * d['low']:+.0f}, {100 * d['high']:+.0f}] (no)"
+                )
         verdict = "agrees" if check["agrees"] else "does not agree"
         lines.append(f"* {pair}: {verdict} ({'; '.join(parts)})")
+    prov = s.get("provisional") or {}
+    if prov:
+        lines += [
+            "",
+            f"Provisional, against `{prov['against']}` as it stands ({prov['tries']} tries; "
+            "not used for choosing):",
+            "",
+        ]
+        for name, check in prov["checks"].items():
+            verdict = "agrees so far" if check["agrees"] else "does not agree"
+            off = [k.replace("=", " = ") for k, v in check["kinds"].items() if not v["agrees"]]
+            off += [
+                f"{p} {share}"
+                for p in PLANNERS
+                for share in ("caught", "gn1")
+                if not check[p][share]["agrees"]
+            ]
+            lines.append(f"* `{name}`: {verdict}" + (f" (off: {', '.join(off)})" if off else ""))
     widths = [
         (check[p][share]["difference"]["high"] - check[p][share]["difference"]["low"]) / 2
         for check in s["agreements"].values()
         for p in PLANNERS
+        if p in check
         for share in ("caught", "gn1")
         if check[p][share]["difference"].get("low") is not None
     ]
