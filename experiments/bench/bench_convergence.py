@@ -758,15 +758,27 @@ def figure(s: dict, path: Path) -> None:
                 if name in uniform:
                     continue
                 d = c["planners"][p][f"{share}_ci"]
+                marker = "^" if c.get("top_spacing_mm") else "s"  # the top towel dropped fine
                 ax.plot(
-                    c["grasp_spacing_mm"], 100 * (d["estimate"] or 0), "s", color=colour, mfc="none"
+                    c["grasp_spacing_mm"],
+                    100 * (d["estimate"] or 0),
+                    marker,
+                    color=colour,
+                    mfc="none",
                 )
         ax.set_xlabel("cloth spacing where the pads close (mm)")
         ax.set_title(title)
         ax.invert_xaxis()
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("share of tries (%)")
-    axes[0].legend()
+    from matplotlib.lines import Line2D
+
+    handles, _ = axes[0].get_legend_handles_labels()
+    handles += [
+        Line2D([], [], marker="s", ls="", mfc="none", color="grey", label="multi-resolution"),
+        Line2D([], [], marker="^", ls="", mfc="none", color="grey", label="… top towel fine"),
+    ]
+    axes[0].legend(handles=handles, fontsize=8)
     ref = s["reference"] or "none yet"
     fig.suptitle(f"Outcome against mesh spacing (bands: reference {ref}, 95 % Wilson)")
     fig.tight_layout()
