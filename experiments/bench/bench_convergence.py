@@ -450,11 +450,13 @@ def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
     # paired by pile, must have an interval that includes 0 (too few piles per kind for a
     # cap on the difference to be more than noise)
     out["kinds"] = {}
+    pile_of = {r["seed"]: r for r in rows_a}
+    caught_a, caught_b = _caught_per_pile(rows_a), _caught_per_pile(rows_b)
     for key, values in (("towel", KINDS), ("scene", SCENES)):
         for value in values:
-            kind = [s for s in seeds if _pile_attribute(rows_a, s, key) == value]
-            ca = [_caught(rows_a, s) for s in kind]
-            cb = [_caught(rows_b, s) for s in kind]
+            kind = [s for s in seeds if str(pile_of[s][key]) == value]
+            ca = [caught_a[s] for s in kind]
+            cb = [caught_b[s] for s in kind]
             d = paired_difference(
                 [c for c, _ in ca], [n for _, n in ca], [c for c, _ in cb], [n for _, n in cb]
             )
@@ -469,14 +471,14 @@ def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
     return out
 
 
-def _pile_attribute(rows: list[dict], seed: int, key: str) -> str:
-    return next(str(r[key]) for r in rows if r["seed"] == seed)
-
-
-def _caught(rows: list[dict], seed: int) -> tuple[int, int]:
-    """(tries that caught cloth, tries) on the pile of ``seed``, both planners."""
-    mine = [r for r in rows if r["seed"] == seed and r["planner"] in PLANNERS]
-    return sum(bool(r["caught"]) for r in mine), len(mine)
+def _caught_per_pile(rows: list[dict]) -> dict[int, tuple[int, int]]:
+    """Per pile (seed): (tries that caught cloth, tries), both planners."""
+    out: dict[int, tuple[int, int]] = {}
+    for r in rows:
+        if r["planner"] in PLANNERS:
+            c, n = out.get(r["seed"], (0, 0))
+            out[r["seed"]] = (c + bool(r["caught"]), n + 1)
+    return out
 
 
 def planned_tries(name: str) -> int:

@@ -48,6 +48,7 @@ def _presets():
 def run(args: argparse.Namespace) -> int:
     from towelsim.experiments.bench.bench_agreement import paired_try
 
+    from towelsim.runs.checkpoint import append_line
     from towelsim.sim.portable import load_geometry
     from towelsim.world import build_scene, make_pile
 
@@ -84,8 +85,7 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
         if args.out is not None:
-            with args.out.open("a") as f:
-                f.write(json.dumps(row) + "\n")
+            append_line(args.out, json.dumps(row))
     return 0
 
 

@@ -363,8 +363,10 @@ class FinePatch:
             finally:
                 if ipc:
                     _set_ipc(s.model, flexes, False)
-                if self.cfg.relax_frozen:
-                    s.freeze(frozen) if frozen else s.unfreeze()
+                if self.cfg.relax_frozen and frozen:
+                    s.freeze(frozen)  # back to the try's own frozen towels
+                elif self.cfg.relax_frozen:
+                    s.unfreeze()
                 s.set_sleep(sleep)
                 mujoco.mj_forward(s.model, s.data)
         shifts = {
