@@ -124,11 +124,18 @@ def test_a_rerun_skips_the_piles_done_and_stops_before_a_pile_at_the_limit(tmp_p
     done = _rows("uniform_50mm", CONVERGED, 2, 1)
     _write(tmp_path, done)
     ran = []
-    monkeypatch.setattr(
-        bc, "pile_rows", lambda c, seed, *a: ran.append(seed) or [dict(done[0], seed=seed)]
-    )
+
+    def pile_rows(c, seed, *args, checkpoint):
+        assert checkpoint == bc.pile_checkpoint(tmp_path, c.name, seed)
+        checkpoint.parent.mkdir(exist_ok=True)
+        checkpoint.write_bytes(b"the drop, saved after a towel")
+        ran.append(seed)
+        return [dict(done[0], seed=seed)]
+
+    monkeypatch.setattr(bc, "pile_rows", pile_rows)
     assert bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 4, None)
     assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
+    assert not list((tmp_path / "piles").iterdir())  # a pile logged needs no checkpoint
     assert not bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 6, stop_at=0.0)
     assert ran == [bc.SEED0 + 2, bc.SEED0 + 3]
 
@@ -149,7 +156,7 @@ def test_shards_split_the_piles_between_processes(tmp_path, monkeypatch):
     row = _rows("uniform_50mm", CONVERGED, 1, 1)[0]
     ran = []
     monkeypatch.setattr(
-        bc, "pile_rows", lambda c, seed, *a: ran.append(seed) or [dict(row, seed=seed)]
+        bc, "pile_rows", lambda c, seed, *a, **k: ran.append(seed) or [dict(row, seed=seed)]
     )
     for k in (1, 0):
         assert bc.run_condition(tmp_path, bc.CONDITIONS["uniform_50mm"], 5, None, (k, 2))

@@ -120,6 +120,7 @@ def test_killed_in_its_first_try_an_experiment_resumes_with_the_same_result(tmp_
     killed = tmp_path / "killed"
     job = _Job(spec, killed, experiment_dir(killed, spec), None)  # commits before try 0
     job.runner.camera.close()
+    assert not (job.exp_dir / "drop.npz").exists()  # the drop's checkpoint gave way to it
     resumed = run_experiment(spec, killed)
 
     def outcome(result):

@@ -110,7 +110,7 @@ def build_scene(cfg: SceneConfig) -> TowelScene:
     return TowelScene(cfg, compose(cfg))
 
 
-def make_pile(cfg: SceneConfig, progress: bool = False) -> TowelScene:
+def make_pile(cfg: SceneConfig, progress: bool = False, checkpoint=None) -> TowelScene:
     """Build a scene, drop all its towels one by one and settle the pile
-    (``towelsim.sim.scene.settle_pile``)."""
-    return settle_pile(build_scene(cfg), progress=progress)
+    (``towelsim.sim.scene.settle_pile``; ``checkpoint``, a path, makes the drop resumable)."""
+    return settle_pile(build_scene(cfg), progress=progress, checkpoint=checkpoint)

@@ -36,7 +36,8 @@ with Wilson intervals, and the median try's wall time.
 Run it with ``--conditions`` naming what to run (several processes may run different
 conditions into the same ``--out`` at once: each condition has its own log,
 ``DIR/<condition>.jsonl``, one JSON line per try, written per pile). A rerun skips the piles
-done; ``--stop-after`` ends the run before a pile that would start after the limit (exit
+done, and a pile's drop is saved after each towel (``DIR/piles/``, deleted once the pile is
+logged), so a run killed mid-drop resumes from its last towel, bit for bit; ``--stop-after`` ends the run before a pile that would start after the limit (exit
 status 3; the same command resumes). ``--pile20 CONDITION`` also times tries on a 20-towel
 basket pile. Every run ends by writing ``DIR/convergence.json`` (:func:`summary`),
 ``DIR/summary.md`` and ``DIR/convergence.png`` from all the logs in DIR; ``--report`` only
@@ -205,15 +206,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 # -- running -----------------------------------------------------------------------------------
-def pile_rows(condition: Condition, seed: int, towels: int, scene: str, towel: str) -> list:
-    """Both planners' tries on one seeded pile under ``condition`` (one row each)."""
+def pile_rows(
+    condition: Condition, seed: int, towels: int, scene: str, towel: str, checkpoint=None
+) -> list:
+    """Both planners' tries on one seeded pile under ``condition`` (one row each); the
+    pile's drop resumes from ``checkpoint`` (``towelsim.sim.scene.settle_pile``)."""
     from towelsim.experiments.bench.bench_agreement import paired_try
 
     preset = condition.preset()
     cfg = preset.scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
     t0 = time.perf_counter()
-    pile = make_pile(cfg)
-    pile_s = time.perf_counter() - t0
+    pile = make_pile(cfg, checkpoint=checkpoint)
+    # a resumed drop: the wall time of the earlier runs counts too
+    pile_s = time.perf_counter() - t0 + pile.settle_info.get("resumed_wall_time", 0.0)
     start, info = pile.snapshot(), dict(pile.settle_info)
     rows = []
     for planner in PLANNERS:
@@ -251,6 +256,12 @@ def log_path(out: Path, name: str) -> Path:
     return out / f"{name}.jsonl"
 
 
+def pile_checkpoint(out: Path, name: str, seed: int) -> Path:
+    """Where a pile's drop is saved after each towel (a 1 cm pile can take hours to drop);
+    deleted once the pile's tries are logged."""
+    return out / "piles" / f"{name}_{seed}.npz"
+
+
 def read_rows(out: Path) -> list[dict]:
     """Every row of every condition's log in ``out`` (plain or packed)."""
     from towelsim.runs.checkpoint import read_text
@@ -283,7 +294,7 @@ def run_condition(
 ) -> bool:
     """Run the piles of ``condition`` not yet in its log (only those of ``shard``, (K, N):
     every N-th from the K-th); False if ``stop_at`` came first."""
-    from towelsim.runs.checkpoint import unpack_file
+    from towelsim.runs.checkpoint import append_line, unpack_file
 
     path = log_path(out, condition.name)
     unpack_file(path)  # a packed log is appended to plain
@@ -295,10 +306,11 @@ def run_condition(
         if stop_at is not None and time.time() >= stop_at:
             return False
         t0 = time.perf_counter()
-        rows = pile_rows(condition, seed, towels, scene, towel)
-        with path.open("a") as f:
-            for row in rows:
-                f.write(json.dumps(row) + "\n")
+        saved = pile_checkpoint(out, condition.name, seed)
+        rows = pile_rows(condition, seed, towels, scene, towel, checkpoint=saved)
+        for row in rows:  # one write per line: shards share the log
+            append_line(path, json.dumps(row))
+        saved.unlink(missing_ok=True)
         outcome = ", ".join(
             f"{r['planner']} GN {r['gn']}{' caught' if r['caught'] else ''}" for r in rows
         )

@@ -33,6 +33,7 @@ from towelsim.world import build_scene, make_pile
 
 #: name of the try log in a run directory
 LOG = "tries.jsonl"
+DROP = "drop.npz"  # the pile's drop, saved after each towel until the first checkpoint
 
 
 @dataclasses.dataclass
@@ -118,8 +119,8 @@ class _Job:
         if saved is None:
             if piles.is_shared(run_dir, spec):
                 scene, reused = piles.settled_pile(run_dir, spec, cfg)
-            else:
-                scene, reused = make_pile(cfg), False
+            else:  # a fine 20-towel pile drops for hours: resumable towel by towel
+                scene, reused = make_pile(cfg, checkpoint=exp_dir / DROP), False
             info = {**scene.settle_info, "reused": reused}
             self.result = ExperimentResult(spec, [], pile=info)
         else:
@@ -131,6 +132,7 @@ class _Job:
         self.scene = scene
         if saved is None:
             self._commit()
+            (exp_dir / DROP).unlink(missing_ok=True)  # the experiment's checkpoint has the pile
         else:
             self.runner.set_rng_state(saved["camera_rng"])
         self.runner.on_plan = self._keep_view

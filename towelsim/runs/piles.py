@@ -71,10 +71,16 @@ def settled_pile(run_dir: Path, spec: ExperimentSpec, cfg):
                 return scene, True
             except ConfigError:  # saved by another MuJoCo or state format: build it again
                 pass
-        scene = make_pile(cfg)
+        drop = where / "drop.npz"  # resumable towel by towel (``settle_pile``)
+        try:
+            scene = make_pile(cfg, checkpoint=drop)
+        except ConfigError:  # a drop begun under another MuJoCo: begin it again
+            drop.unlink()
+            scene = make_pile(cfg, checkpoint=drop)
         tmp = where / f".pile.tmp{os.getpid()}.npz"
         scene.save(tmp)
         os.replace(tmp, path)
+        drop.unlink()
         return scene, False
 
 

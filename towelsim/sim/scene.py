@@ -18,10 +18,12 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import os
 import sys
 import time
 from collections.abc import Callable
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -372,6 +374,9 @@ class TowelScene:
         self._held: tuple | None = None  # what freeze() changed in the model, to restore
         self._hanger: Hanger | None = None
         self.settle_info: dict = {}
+        # the pile top the next drop starts from, where it must not be read from the current
+        # positions (a resumed drop, :func:`settle_pile`); read once
+        self.drop_top: float | None = None
 
     # -- bookkeeping -----------------------------------------------------------------
     def _index(self, i: int) -> TowelIndex:
@@ -532,7 +537,8 @@ class TowelScene:
         half = np.asarray(self.layout.drop_half_extent)
         reach = np.maximum(half - np.abs(shape[:, :2]).max(axis=0), 0.0)
         shape[:, :2] += np.clip(jitter, -reach, reach)
-        shape[:, 2] += self.pile_top() + self.cfg.settle.drop_clearance
+        top, self.drop_top = (self.pile_top() if self.drop_top is None else self.drop_top), None
+        shape[:, 2] += top + self.cfg.settle.drop_clearance
         return shape
 
     def _hanging(self, shape: np.ndarray) -> np.ndarray:
@@ -733,8 +739,9 @@ class TowelScene:
             return np.zeros((0, 3))
         return np.concatenate([self.vertices(i) for i in ids])
 
-    def drop_all(self, progress: bool = False) -> None:
-        """Drop every towel, one by one: each is released once the previous one is slow.
+    def drop_all(self, progress: bool = False, on_towel: Callable[[], None] | None = None) -> None:
+        """Drop every towel not yet in the pile, one by one: each is released once the
+        previous one is slow; ``on_towel`` is called after each towel's drop (a checkpoint).
 
         With ``PhysicsConfig.intersection_free_drop`` the drops, and a settle after them,
         run under MuJoCo's intersection-free contact; :meth:`settle` then brings the pile to
@@ -751,6 +758,8 @@ class TowelScene:
                     s.drop_speed, s.drop_window, s.drop_min_time, s.drop_max_time, towels=[i]
                 )
                 bar.update(1)
+                if on_towel is not None:
+                    on_towel()
             if self.cfg.physics.intersection_free_drop:
                 self.run_until_still(s.speed, s.duration, s.duration, s.max_time)
         bar.close()
@@ -815,7 +824,9 @@ def _progress(enabled: bool, **kwargs):
     return tqdm(disable=not enabled or not sys.stderr.isatty(), leave=False, **kwargs)
 
 
-def settle_pile(scene: TowelScene, progress: bool = False) -> TowelScene:
+def settle_pile(
+    scene: TowelScene, progress: bool = False, checkpoint: str | Path | None = None
+) -> TowelScene:
     """Drop all the scene's towels one by one and settle the pile (``towelsim.world.make_pile``
     builds the scene and calls this).
 
@@ -823,15 +834,54 @@ def settle_pile(scene: TowelScene, progress: bool = False) -> TowelScene:
     right after the last step, the positions-derived quantities the camera renders would
     still be one step behind the state, and a pile saved and loaded (a checkpoint, a shared
     pile) would then take a different first picture than the same pile kept in memory.
+
+    ``checkpoint`` (an ``.npz`` path) makes a long drop resumable: the pile is saved there
+    (:meth:`TowelScene.save`, atomically) after each towel's drop and once settled, and a
+    call that finds the file goes on from it: from the next towel, bit for bit the drop an
+    uninterrupted call makes, or, if the pile had settled, returns it as saved. The file is
+    the caller's to delete. ``settle_info["total_wall_time"]`` then counts the wall time of
+    the earlier calls too (``resumed_wall_time``).
+
+    Bit for bit needs one number besides the state: an uninterrupted drop places the next
+    towel above the pile top it reads from positions one step behind the state (nothing
+    forwards it between drops), and a loaded state is forwarded; so the checkpoint keeps that
+    top (``settle_info["drop_top"]``) and the resumed drop starts from it.
     """
     wall = time.perf_counter()
-    scene.drop_all(progress=progress)
+    prior = 0.0
+    if checkpoint is not None and Path(checkpoint).exists():
+        scene.load(checkpoint)
+        if "settled" in scene.settle_info:  # saved once settled: the pile as it was
+            return scene
+        prior = float(scene.settle_info.get("resumed_wall_time", 0.0))
+        scene.drop_top = scene.settle_info.get("drop_top")
+
+    def save() -> None:
+        scene.settle_info["resumed_wall_time"] = round(prior + time.perf_counter() - wall, 3)
+        scene.settle_info["drop_top"] = scene.pile_top()
+        _save_atomic(scene, Path(checkpoint))
+
+    scene.drop_all(progress=progress, on_towel=None if checkpoint is None else save)
+    scene.drop_top = None  # not consumed if the drop was resumed after its last towel
     drop_sim = scene.data.time
     info = scene.settle(progress=progress)
     info["drop_sim_time"] = round(drop_sim, 4)
-    info["total_wall_time"] = round(time.perf_counter() - wall, 3)
+    info["total_wall_time"] = round(prior + time.perf_counter() - wall, 3)
+    if prior:
+        info["resumed_wall_time"] = round(prior, 3)
     scene.restore(scene.snapshot())
+    if checkpoint is not None:
+        _save_atomic(scene, Path(checkpoint))
     return scene
+
+
+def _save_atomic(scene: TowelScene, path: Path) -> None:
+    """:meth:`TowelScene.save` to ``path`` through a temporary file, so a process killed
+    while writing leaves the previous checkpoint whole."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.npz")
+    scene.save(tmp)
+    os.replace(tmp, path)
 
 
 def _config_text(cfg: SceneConfig) -> str:
