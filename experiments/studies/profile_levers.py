@@ -8,6 +8,10 @@ Two measurements, both from the same state for every lever:
       python -m towelsim.experiments.studies.profile_levers steps PILE.npz --scene basket \\
           --towel towel --towels 20
 
+  With ``--remesh MM``, instead of the levers: the pile awake as it is and mapped onto
+  uniform ``MM`` towels, what the same pile would cost per step at that mesh
+  (``--portable --preset coarse`` for a portable 5 cm pile).
+
 * ``tries``: one paired try per seeded pile under each lever alone (same pile, same camera
   noise, same grasp), its GN and wall time::
 
@@ -76,20 +80,30 @@ def profile_steps(scene, steps: int) -> dict:
 
 
 def steps_command(args) -> None:
-    from towelsim.presets import REFERENCE
+    import numpy as np
+
+    from towelsim.presets import get_preset
+    from towelsim.sim.portable import load_geometry
     from towelsim.sim.scene import PhysicsConfig
     from towelsim.world import build_scene
 
-    scene = build_scene(
-        REFERENCE.scene_config(
-            scene=args.scene,
-            towel=args.towel,
-            num_towels=args.towels,
-            seed=args.seed,
-            robot=True,
-        )
+    preset = get_preset(args.preset)
+    cfg = preset.scene_config(
+        scene=args.scene, towel=args.towel, num_towels=args.towels, seed=args.seed, robot=True
     )
-    scene.load(args.pile)
+    scene = build_scene(cfg)
+    if args.portable:
+        load_geometry(scene, args.pile)
+    else:
+        scene.load(args.pile)
+    tops = np.array([scene.vertices(i)[:, 2].max() for i in scene.in_pile])
+    print(
+        f"pile {1e2 * (tops.max() - scene.layout.support_height):.1f} cm high; towel tops "
+        f"below the pile's (cm): {np.round(np.sort(tops.max() - tops) * 1e2, 1).tolist()}"
+    )
+    if args.remesh:
+        _remeshed(scene, cfg, preset.physics, args)
+        return
     start = scene.snapshot()
     cases = [
         ("reference", PhysicsConfig(), None, False),
@@ -113,6 +127,42 @@ def steps_command(args) -> None:
             scene.step(12)  # the pile falls asleep after mjMINAWAKE quiet steps
         print(label, profile_steps(scene, args.steps), flush=True)
         scene.unfreeze()
+
+
+def _remeshed(scene, cfg, physics, args) -> None:
+    """The pile awake under ``physics`` as it is, then mapped onto uniform towels of each
+    spacing of ``--remesh`` (each fine vertex placed by barycentric interpolation on the
+    towel's flat triangulation, at rest): the cost per step of a pile at that mesh, read
+    on the same shape (a pile dropped at that mesh would have its own; this one is not
+    settled at it, so CG may run to its cap)."""
+    import dataclasses
+
+    import numpy as np
+    from scipy.spatial import Delaunay
+
+    from towelsim.world import build_scene
+
+    scene.set_physics(physics)
+    scene.set_sleep(False)
+    print(f"as loaded: {scene.model.nflexvert} vertices", profile_steps(scene, args.steps))
+    for mm in args.remesh:
+        fine = build_scene(dataclasses.replace(cfg, mesh_spacing=mm / 1e3))
+        for i in scene.in_pile:
+            coarse_flat, fine_flat = scene.towels[i].flat, fine.towels[i].flat
+            tri = Delaunay(coarse_flat)
+            simplex = tri.find_simplex(fine_flat, tol=1e-9)
+            affine = tri.transform[simplex]
+            b = np.einsum("nij,nj->ni", affine[:, :2], fine_flat - affine[:, 2])
+            weights = np.c_[b, 1.0 - b.sum(axis=1)]
+            corners = scene.vertices(i)[tri.simplices[simplex]]
+            fine.place(i, np.einsum("ni,nij->nj", weights, corners))
+        fine.set_physics(physics)
+        fine.set_sleep(False)
+        print(
+            f"mapped onto {mm:g} mm towels: {fine.model.nflexvert} vertices",
+            profile_steps(fine, args.steps),
+            flush=True,
+        )
 
 
 def tries_command(args) -> None:
@@ -162,6 +212,18 @@ def main(argv=None) -> int:
     st.add_argument("pile", type=Path)
     st.add_argument("--seed", type=int, default=0)
     st.add_argument("--steps", type=int, default=20)
+    st.add_argument("--preset", default="reference", help="the physics the pile was built under")
+    st.add_argument(
+        "--portable", action="store_true", help="PILE is a portable pile (towelsim.sim.portable)"
+    )
+    st.add_argument(
+        "--remesh",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="MM",
+        help="instead of the levers: the pile mapped onto uniform MM towels (cost per step)",
+    )
     tr = sub.choices["tries"]
     tr.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     tr.add_argument("--levers", nargs="+", default=None, choices=list(_levers()))
