@@ -50,7 +50,8 @@ def _levers():
 
 
 def profile_steps(scene, steps: int) -> dict:
-    """Mean wall ms per step, contacts, CG iterations and stage times over ``steps`` steps."""
+    """Mean wall ms per step, contacts, CG iterations (the most of any island) and stage
+    times over ``steps`` steps."""
     import mujoco
     import numpy as np
 
@@ -63,7 +64,7 @@ def profile_steps(scene, steps: int) -> dict:
         t0 = time.perf_counter()
         for _ in range(steps):
             scene.step(1)
-            iterations.append(int(d.solver_niter[0]))
+            iterations.append(int(d.solver_niter[: max(1, d.nisland)].max()))  # per island
             contacts.append(int(d.ncon))
         wall = (time.perf_counter() - t0) / steps
     finally:
@@ -158,11 +159,24 @@ def _remeshed(scene, cfg, physics, args) -> None:
             fine.place(i, np.einsum("ni,nij->nj", weights, corners))
         fine.set_physics(physics)
         fine.set_sleep(False)
+        start = fine.snapshot()
         print(
             f"mapped onto {mm:g} mm towels: {fine.model.nflexvert} vertices",
             profile_steps(fine, args.steps),
             flush=True,
         )
+        for cm in args.freeze or ():
+            fine.restore(start)
+            top = fine.pile_top() - cm / 1e2
+            deep = [i for i in fine.in_pile if fine.vertices(i)[:, 2].max() < top]
+            fine.freeze(deep)
+            print(
+                f"  and the towels {cm:g} cm below the top frozen ({len(deep)} of "
+                f"{len(fine.in_pile)})",
+                profile_steps(fine, args.steps),
+                flush=True,
+            )
+            fine.unfreeze()
 
 
 def tries_command(args) -> None:
@@ -223,6 +237,14 @@ def main(argv=None) -> int:
         default=None,
         metavar="MM",
         help="instead of the levers: the pile mapped onto uniform MM towels (cost per step)",
+    )
+    st.add_argument(
+        "--freeze",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="CM",
+        help="with --remesh: also with the towels whose top lies CM below the pile's frozen",
     )
     tr = sub.choices["tries"]
     tr.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
