@@ -37,8 +37,9 @@ Run it with ``--conditions`` naming what to run (several processes may run diffe
 conditions into the same ``--out`` at once: each condition has its own log,
 ``DIR/<condition>.jsonl``, one JSON line per try, written per pile). A rerun skips the piles
 done, and a pile's drop is saved after each towel (``DIR/piles/``, deleted once the pile is
-logged), so a run killed mid-drop resumes from its last towel, bit for bit; ``--stop-after`` ends the run before a pile that would start after the limit (exit
-status 3; the same command resumes). ``--pile20 CONDITION`` also times tries on a 20-towel
+logged), so a run killed mid-drop resumes from its last towel, bit for bit;
+``--stop-after`` ends the run before a pile that would start after the limit (exit status
+3; the same command resumes). ``--pile20 CONDITION`` also times tries on a 20-towel
 basket pile. Every run ends by writing ``DIR/convergence.json`` (:func:`summary`),
 ``DIR/summary.md`` and ``DIR/convergence.png`` from all the logs in DIR; ``--report`` only
 writes them. Nothing in it is tuned to the paper's success rates: the conditions are mesh
