@@ -19,6 +19,9 @@ faces, above the tips, at the current opening) without binding anything, recordi
 The tries themselves go on as usual (the capture at the end binds what it finds).
 
     python -m towelsim.experiments.studies.close_study --out experiments/results/close_study
+
+``--mesh-spacing 0.015`` runs the preset on another towel mesh (the convergence
+benchmark's uniform 1.5 cm cloth).
 """
 
 from __future__ import annotations
@@ -37,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--towel", default="square_towel")
     parser.add_argument("--towels", type=int, default=5)
     parser.add_argument("--physics", default="coarse")
+    parser.add_argument(
+        "--mesh-spacing", type=float, default=None, help="the preset on this towel mesh (m)"
+    )
     parser.add_argument("--seeds", default="101,102,103")
     parser.add_argument("--planners", default="convex_wrinkle,highest_point")
     parser.add_argument("--tries", type=int, default=3, help="tries per pile and planner")
@@ -83,10 +89,16 @@ KEYS = ("at_start", "first_both_contact", "at_end", "cloth_above_tips_mm")
 def pile_rows(args, seed: int, planner: str) -> list[dict]:
     """The tries of ``planner`` on the pile of ``seed``, with what the capture test finds
     through each close."""
+    import dataclasses
+
+    from towelsim.presets import get_preset
     from towelsim.runs.stack import StackSpec, build
 
+    preset = get_preset(args.physics)
+    if args.mesh_spacing is not None:
+        preset = dataclasses.replace(preset, mesh_spacing=args.mesh_spacing)
     spec = StackSpec.from_preset(
-        args.physics,
+        preset,
         scene=args.scene,
         towel=args.towel,
         num_towels=args.towels,
