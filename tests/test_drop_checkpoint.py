@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from towelsim.errors import ConfigError
 from towelsim.presets import get_preset
 from towelsim.sim import scene as scene_module
 from towelsim.world import build_scene, make_pile
@@ -30,10 +31,9 @@ def test_a_drop_killed_after_its_first_towel_resumes_bit_for_bit(tmp_path, monke
     assert partial.in_pile == [0]  # killed after the first towel's drop
 
     resumed = make_pile(CFG, checkpoint=path)
-    for a, b in ((resumed, whole),):
-        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
-        np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
-        assert a.data.time == b.data.time
+    np.testing.assert_array_equal(resumed.data.qpos, whole.data.qpos)
+    np.testing.assert_array_equal(resumed.data.qvel, whole.data.qvel)
+    assert resumed.data.time == whole.data.time
     info = resumed.settle_info
     assert info["settled"] == whole.settle_info["settled"]
     assert info["total_wall_time"] > info["resumed_wall_time"] > 0
@@ -47,5 +47,5 @@ def test_a_checkpoint_of_another_pile_is_refused(tmp_path):
     path = tmp_path / "pile.npz"
     make_pile(CFG, checkpoint=path)
     other = get_preset("coarse").scene_config(scene="table", towel="square_towel", num_towels=3)
-    with pytest.raises(Exception, match="saved for another scene"):
+    with pytest.raises(ConfigError, match="saved for another scene"):
         make_pile(other, checkpoint=path)
