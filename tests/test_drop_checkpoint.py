@@ -40,7 +40,8 @@ def test_a_drop_killed_after_its_first_towel_resumes_bit_for_bit(tmp_path, monke
 
     again = make_pile(CFG, checkpoint=path)  # saved settled: handed back, not stepped
     np.testing.assert_array_equal(again.data.qpos, whole.data.qpos)
-    assert again.settle_info == info
+    spent = info["total_wall_time"]  # all of it by the earlier calls now
+    assert again.settle_info == {**info, "resumed_wall_time": spent}
 
 
 def test_a_checkpoint_of_another_pile_is_refused(tmp_path):

@@ -851,7 +851,9 @@ def settle_pile(
     prior = 0.0
     if checkpoint is not None and Path(checkpoint).exists():
         scene.load(checkpoint)
-        if "settled" in scene.settle_info:  # saved once settled: the pile as it was
+        if "settled" in scene.settle_info:  # saved once settled: the pile as it was,
+            # all of its wall time spent by earlier calls
+            scene.settle_info["resumed_wall_time"] = scene.settle_info["total_wall_time"]
             return scene
         prior = float(scene.settle_info.get("resumed_wall_time", 0.0))
         scene.drop_top = scene.settle_info.get("drop_top")
