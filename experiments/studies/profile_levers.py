@@ -152,6 +152,8 @@ def _remeshed(scene, cfg, physics, args) -> None:
             coarse_flat, fine_flat = scene.towels[i].flat, fine.towels[i].flat
             tri = Delaunay(coarse_flat)
             simplex = tri.find_simplex(fine_flat, tol=1e-9)
+            if (simplex < 0).any():
+                raise ValueError(f"towel {i}: {mm:g} mm vertices outside the coarse towel")
             affine = tri.transform[simplex]
             b = np.einsum("nij,nj->ni", affine[:, :2], fine_flat - affine[:, 2])
             weights = np.c_[b, 1.0 - b.sum(axis=1)]
@@ -250,6 +252,8 @@ def main(argv=None) -> int:
     tr.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     tr.add_argument("--levers", nargs="+", default=None, choices=list(_levers()))
     args = parser.parse_args(argv)
+    if args.mode == "steps" and args.freeze and not args.remesh:
+        parser.error("--freeze needs --remesh")
     pin_one_core()
     (steps_command if args.mode == "steps" else tries_command)(args)
     return 0
