@@ -174,6 +174,8 @@ def test_unknown_conditions_are_refused_before_anything_runs(tmp_path):
     bc.add_arguments(parser)
     with pytest.raises(ConfigError, match="unknown conditions"):
         bc.run(parser.parse_args(["--conditions", "uniform_7mm", "--out", str(tmp_path)]))
+    with pytest.raises(ConfigError, match="pile20-tries"):
+        bc.run(parser.parse_args(["--pile20-tries", "0", "--out", str(tmp_path)]))
 
 
 def test_coarse_meshes_that_agree_name_no_reference_while_finer_ones_are_unfinished(tmp_path):

@@ -185,7 +185,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="also time tries on a 20-towel basket pile under this condition",
     )
-    parser.add_argument("--pile20-tries", type=int, default=3, help="tries on the 20-towel pile")
+    parser.add_argument(
+        "--pile20-tries",
+        type=int,
+        default=10,
+        help="tries on the 20-towel pile (three were too few: their median was once an "
+        "unreachable try's 2 s)",
+    )
     parser.add_argument(
         "--shard",
         type=parse_shard,
@@ -822,6 +828,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown conditions {unknown}; choose from {sorted(CONDITIONS)}")
     if args.piles is not None and args.piles < 1:
         raise ConfigError(f"--piles must be at least 1, got {args.piles}")
+    if args.pile20_tries < 1:
+        raise ConfigError(f"--pile20-tries must be at least 1, got {args.pile20_tries}")
     args.out.mkdir(parents=True, exist_ok=True)
     protocol = args.protocol_run
     if protocol is None and (args.out / "convergence.json").exists():
