@@ -82,6 +82,20 @@ def test_fields_are_interpolated_linearly_and_masses_conserved(refined):
     assert 2 <= len(coarse_support(fine, v)) <= 3
 
 
+def test_positions_at_rest_points_follow_the_cloth_linearly(refined):
+    coarse, fine = refined
+    affine = np.array([[2.0, -1.0, 0.4], [0.5, 3.0, -0.7]])
+    x = coarse.flat @ affine + [0.3, -0.2, 0.8]  # a flat sheet, moved and tilted
+    # at the fine vertices (inside) and just outside the towel's edge, the same plane
+    points = np.vstack([fine.flat, coarse.flat.min(axis=0) - 1e-6])
+    np.testing.assert_allclose(
+        coarse.positions_at(x, points), points @ affine + [0.3, -0.2, 0.8], atol=1e-12
+    )
+    folded = x.copy()
+    folded[:, 2] += np.abs(coarse.flat[:, 0] - coarse.flat[:, 0].mean())  # a ridge
+    np.testing.assert_allclose(coarse.positions_at(folded, coarse.flat), folded, atol=1e-12)
+
+
 def test_bad_meshes_and_spacings_are_refused():
     with pytest.raises(ConfigError):
         TowelMesh.from_triangles(np.zeros((3, 3)), np.array([[0, 1, 2]]))

@@ -133,14 +133,12 @@ def steps_command(args) -> None:
 def _remeshed(scene, cfg, physics, args) -> None:
     """The pile awake under ``physics`` as it is, then mapped onto uniform towels of each
     spacing of ``--remesh`` (each fine vertex placed by barycentric interpolation on the
-    towel's flat triangulation, at rest): the cost per step of a pile at that mesh, read
-    on the same shape (a pile dropped at that mesh would have its own; this one is not
-    settled at it, so CG may run to its cap)."""
+    towel's own triangles, :meth:`TowelMesh.positions_at`, at rest): the cost per step of
+    a pile at that mesh, read on the same shape (a pile dropped at that mesh would have its
+    own; this one is not settled at it, so CG may run to its cap)."""
     import dataclasses
 
-    import numpy as np
-    from scipy.spatial import Delaunay
-
+    from towelsim.sim.towel_mesh import TowelMesh
     from towelsim.world import build_scene
 
     scene.set_physics(physics)
@@ -149,16 +147,8 @@ def _remeshed(scene, cfg, physics, args) -> None:
     for mm in args.remesh:
         fine = build_scene(dataclasses.replace(cfg, mesh_spacing=mm / 1e3))
         for i in scene.in_pile:
-            coarse_flat, fine_flat = scene.towels[i].flat, fine.towels[i].flat
-            tri = Delaunay(coarse_flat)
-            simplex = tri.find_simplex(fine_flat, tol=1e-9)
-            if (simplex < 0).any():
-                raise ValueError(f"towel {i}: {mm:g} mm vertices outside the coarse towel")
-            affine = tri.transform[simplex]
-            b = np.einsum("nij,nj->ni", affine[:, :2], fine_flat - affine[:, 2])
-            weights = np.c_[b, 1.0 - b.sum(axis=1)]
-            corners = scene.vertices(i)[tri.simplices[simplex]]
-            fine.place(i, np.einsum("ni,nij->nj", weights, corners))
+            coarse = TowelMesh.from_triangles(scene.towels[i].flat, scene.triangles(i))
+            fine.place(i, coarse.positions_at(scene.vertices(i), fine.towels[i].flat))
         fine.set_physics(physics)
         fine.set_sleep(False)
         start = fine.snapshot()

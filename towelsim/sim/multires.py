@@ -461,24 +461,9 @@ class FinePatch:
 def _by_rest_centroid(coarse: TowelMesh, x: np.ndarray, inside, point, axis):
     """``wants`` for :func:`refine`: a triangle is wanted if its current centroid, the
     coarse positions interpolated at its rest centroid, is in the refinement region."""
-    tri_xy = coarse.flat[coarse.triangles]  # (t, 3, 2)
-    a, b, c = tri_xy[:, 0], tri_xy[:, 1], tri_xy[:, 2]
-    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-
-    def positions(points: np.ndarray) -> np.ndarray:
-        # barycentric coordinates of every point in every coarse triangle; take the best
-        px = points[:, None, :] - a[None]
-        l1 = (px[..., 0] * (c[:, 1] - a[:, 1]) - px[..., 1] * (c[:, 0] - a[:, 0])) / det
-        l2 = ((b[:, 0] - a[:, 0]) * px[..., 1] - (b[:, 1] - a[:, 1]) * px[..., 0]) / det
-        l0 = 1.0 - l1 - l2
-        worst = np.minimum(np.minimum(l0, l1), l2)
-        t = np.argmax(worst, axis=1)
-        k = np.arange(len(points))
-        w = np.stack([l0[k, t], l1[k, t], l2[k, t]], axis=1)
-        return np.einsum("nk,nkd->nd", w, x[coarse.triangles[t]])
 
     def wants(centroids: np.ndarray, _tri) -> np.ndarray:
-        return inside(positions(centroids), point, axis)
+        return inside(coarse.positions_at(x, centroids), point, axis)
 
     return wants
 

@@ -89,6 +89,22 @@ class TowelMesh:
         lengths = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
         return lengths.max(axis=1)
 
+    def positions_at(self, x: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """The cloth at rest points: vertex positions ``x`` (n, 3) interpolated
+        barycentrically at flat ``points`` (m, 2), each in the triangle that holds it best
+        (the least negative barycentric coordinate, so a point just outside still maps)."""
+        tri_xy = self.flat[self.triangles]  # (t, 3, 2)
+        a, b, c = tri_xy[:, 0], tri_xy[:, 1], tri_xy[:, 2]
+        det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        px = np.asarray(points, dtype=float)[:, None, :] - a[None]
+        l1 = (px[..., 0] * (c[:, 1] - a[:, 1]) - px[..., 1] * (c[:, 0] - a[:, 0])) / det
+        l2 = ((b[:, 0] - a[:, 0]) * px[..., 1] - (b[:, 1] - a[:, 1]) * px[..., 0]) / det
+        l0 = 1.0 - l1 - l2
+        t = np.argmax(np.minimum(np.minimum(l0, l1), l2), axis=1)
+        k = np.arange(len(px))
+        w = np.stack([l0[k, t], l1[k, t], l2[k, t]], axis=1)
+        return np.einsum("nk,nkd->nd", w, np.asarray(x)[self.triangles[t]])
+
     def interpolate(self, coarse_values: np.ndarray) -> np.ndarray:
         """A field on the coarse vertices (nc, ...) carried to every vertex: kept vertices
         take their own value, new ones the mean of their parents' (in creation order)."""
