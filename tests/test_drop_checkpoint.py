@@ -16,13 +16,13 @@ CFG = get_preset("coarse").scene_config(scene="table", towel="square_towel", num
 def test_a_drop_killed_after_its_first_towel_resumes_bit_for_bit(tmp_path, monkeypatch):
     whole = make_pile(CFG)
     path = tmp_path / "pile.npz"
-    save = scene_module._save_atomic
+    save = scene_module.TowelScene.save
 
     def save_then_die(scene, p):
         save(scene, p)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(scene_module, "_save_atomic", save_then_die)
+    monkeypatch.setattr(scene_module.TowelScene, "save", save_then_die)
     with pytest.raises(KeyboardInterrupt):
         make_pile(CFG, checkpoint=path)
     monkeypatch.undo()

@@ -22,7 +22,6 @@ state and takes the same first picture, whichever experiment happened to build i
 from __future__ import annotations
 
 import collections
-import os
 from pathlib import Path
 
 from towelsim.runs import checkpoint
@@ -77,9 +76,7 @@ def settled_pile(run_dir: Path, spec: ExperimentSpec, cfg):
         except ConfigError:  # a drop begun under another MuJoCo: begin it again
             drop.unlink()
             scene = make_pile(cfg, checkpoint=drop)
-        tmp = where / f".pile.tmp{os.getpid()}.npz"
-        scene.save(tmp)
-        os.replace(tmp, path)
+        scene.save(path)
         drop.unlink()
         return scene, False
 

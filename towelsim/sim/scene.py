@@ -466,12 +466,18 @@ class TowelScene:
     def save(self, path) -> None:
         """Write the pile's state (:meth:`snapshot`, ``settle_info`` and the drop generator's
         state, so later drops continue the same random sequence) to an ``.npz`` file,
-        so a settled pile can be reused without dropping and settling it again."""
+        so a settled pile can be reused without dropping and settling it again. The file
+        is written through a temporary one and moved into place, so a process killed while
+        writing leaves the previous file whole."""
         import json
 
+        path = Path(path)
+        if path.suffix != ".npz":  # as numpy names it
+            path = path.with_name(path.name + ".npz")
+        tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.npz")
         state, gravcomp, in_pile, sleep, memory = self.snapshot()
         np.savez_compressed(
-            path,
+            tmp,
             **{f"memory_{k}": v for k, v in memory.items()},
             state=state,
             gravcomp=gravcomp,
@@ -481,6 +487,7 @@ class TowelScene:
             rng=json.dumps(self.rng.bit_generator.state),
             sleep=np.asarray(sleep),
         )
+        os.replace(tmp, path)
 
     def load(self, path) -> None:
         """Restore a state written by :meth:`save` for a scene built from the same config."""
@@ -836,7 +843,7 @@ def settle_pile(
     pile) would then take a different first picture than the same pile kept in memory.
 
     ``checkpoint`` (an ``.npz`` path) makes a long drop resumable: the pile is saved there
-    (:meth:`TowelScene.save`, atomically) after each towel's drop and once settled, and a
+    (:meth:`TowelScene.save`) after each towel's drop and once settled, and a
     call that finds the file goes on from it: from the next towel, bit for bit the drop an
     uninterrupted call makes, or, if the pile had settled, returns it as saved. The file is
     the caller's to delete. ``settle_info["total_wall_time"]`` then counts the wall time of
@@ -849,6 +856,8 @@ def settle_pile(
     """
     wall = time.perf_counter()
     prior = 0.0
+    if checkpoint is not None:
+        Path(checkpoint).parent.mkdir(parents=True, exist_ok=True)
     if checkpoint is not None and Path(checkpoint).exists():
         scene.load(checkpoint)
         if "settled" in scene.settle_info:  # saved once settled: the pile as it was,
@@ -861,7 +870,7 @@ def settle_pile(
     def save() -> None:
         scene.settle_info["resumed_wall_time"] = round(prior + time.perf_counter() - wall, 3)
         scene.settle_info["drop_top"] = scene.pile_top()
-        _save_atomic(scene, Path(checkpoint))
+        scene.save(checkpoint)
 
     scene.drop_all(progress=progress, on_towel=None if checkpoint is None else save)
     scene.drop_top = None  # not consumed if the drop was resumed after its last towel
@@ -873,17 +882,8 @@ def settle_pile(
         info["resumed_wall_time"] = round(prior, 3)
     scene.restore(scene.snapshot())
     if checkpoint is not None:
-        _save_atomic(scene, Path(checkpoint))
+        scene.save(checkpoint)
     return scene
-
-
-def _save_atomic(scene: TowelScene, path: Path) -> None:
-    """:meth:`TowelScene.save` to ``path`` through a temporary file, so a process killed
-    while writing leaves the previous checkpoint whole."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.npz")
-    scene.save(tmp)
-    os.replace(tmp, path)
 
 
 def _config_text(cfg: SceneConfig) -> str:
