@@ -74,7 +74,7 @@ def test_the_reference_is_the_finest_complete_mesh_that_agrees_with_the_next_fin
         tmp_path,
         _rows("uniform_30mm", {"highest_point": 0.1, "convex_wrinkle": 0.1}, 30, 5, seed=1),
         _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
-        _rows("uniform_10mm", CONVERGED, 10, 300, seed=2),  # the same draws on its piles
+        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2),  # the same draws on its piles
         _rows("multires_50_10", CONVERGED, 30, 20, seed=2),
     )
     s = bc.summary(tmp_path)
@@ -91,7 +91,7 @@ def test_the_default_pays_for_its_piles_too(tmp_path):
         tmp_path,
         _rows("uniform_20mm", CONVERGED, 30, 5, seed=2, pile=400.0),  # cheap tries, dear piles
         _rows("uniform_15mm", CONVERGED, 30, 40, seed=2, pile=600.0),
-        _rows("uniform_10mm", CONVERGED, 10, 300, seed=2, pile=3000.0),
+        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2, pile=3000.0),
         _rows("multires_50_10", CONVERGED, 30, 20, seed=2, pile=10.0),
     )
     s = bc.summary(tmp_path)
@@ -103,12 +103,60 @@ def test_no_reference_while_the_spot_check_is_unfinished_or_disagrees(tmp_path):
     _write(
         tmp_path,
         _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
-        _rows("uniform_10mm", CONVERGED, 4, 300, seed=2),  # 8 of its 20 tries
+        _rows("uniform_10mm", CONVERGED, 10, 300, seed=2),  # 20 of its 60 tries
     )
-    assert bc.summary(tmp_path)["reference"] is None
-    _write(tmp_path, _rows("uniform_10mm", {"highest_point": 1.0, "convex_wrinkle": 1.0}, 10, 1))
+    s = bc.summary(tmp_path)
+    assert s["reference"] is None
+    # the verdict on the spot check's first 10 piles (20 tries) is reported, not used
+    assert s["spot_check_first"]["check"]["agrees"]
+    assert s["spot_check_first"]["seeds"] == [bc.SEED0 + j for j in range(10)]
+    more = _rows("uniform_10mm", {"highest_point": 1.0, "convex_wrinkle": 1.0}, 30, 1)
+    _write(tmp_path, more[20:])
     s = bc.summary(tmp_path)
     assert s["reference"] is None and s["default"] is None
+
+
+def test_a_pile_that_cannot_be_dropped_is_logged_and_the_next_seed_taken(tmp_path, monkeypatch):
+    row = _rows("uniform_10mm", CONVERGED, 1, 1)[0]
+    stalled = {bc.SEED0 + 1}
+    ran = []
+
+    def pile_rows(c, seed, *args, checkpoint):
+        ran.append(seed)
+        if seed in stalled:
+            return [
+                {
+                    "condition": c.name,
+                    "seed": seed,
+                    "not_droppable": {
+                        "reason": "stalled",
+                        "message": "too many iterations",
+                        "towels_dropped": 2,
+                    },
+                }
+            ]
+        return [dict(row, seed=seed, planner=p) for p in bc.PLANNERS]
+
+    monkeypatch.setattr(bc, "pile_rows", pile_rows)
+    condition = bc.CONDITIONS["uniform_10mm"]
+    assert bc.run_condition(tmp_path, condition, 3, None)
+    assert ran == [bc.SEED0, bc.SEED0 + 1, bc.SEED0 + 2, bc.SEED0 + 3]  # 3 piles dropped
+    assert {r["seed"] for r in bc.read_rows(tmp_path)} == {bc.SEED0, bc.SEED0 + 2, bc.SEED0 + 3}
+    assert bc.run_condition(tmp_path, condition, 3, None) and len(ran) == 4  # not retried
+    # the shards agree on the set: the 2nd shard of 2 takes the odd piles after the gap
+    ran.clear()
+    assert bc.run_condition(tmp_path, condition, 5, None, (1, 2))
+    assert ran == [bc.SEED0 + 5]
+    s = bc.summary(tmp_path)
+    assert s["conditions"]["uniform_10mm"]["tries"] == 2 * 4
+    assert s["conditions"]["uniform_10mm"]["not_droppable"] == [
+        {
+            "seed": bc.SEED0 + 1,
+            "reason": "stalled",
+            "message": "too many iterations",
+            "towels_dropped": 2,
+        }
+    ]
 
 
 def test_agreement_needs_both_planners_within_twelve_points():

@@ -28,7 +28,8 @@ class SimulationUnstableError(TowelsimError, RuntimeError):
 
     Attributes:
         seed: the seed of the scene that went unstable, so the failure can be replayed.
-        reason: a short machine-readable reason ("nan", "warning", "escaped").
+        reason: a short machine-readable reason ("nan", "warning", "escaped", or "stalled":
+            a step's solve ran past its iteration budget).
     """
 
     def __init__(self, message: str, *, seed: int | None = None, reason: str = "unknown"):

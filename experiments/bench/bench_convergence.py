@@ -79,6 +79,14 @@ SEED0 = 5000
 MAX_DIFFERENCE = 0.12
 #: the tries a condition needs to be a reference or a default
 MIN_TRIES = 60
+#: the 1 cm condition: the issue asks for a spot check of at least 20 tries; it was run for
+#: 10 piles (20 tries) at first and extended to 30 (60 tries, as every other condition)
+#: after 18 tries and before the 20th's outcome was known, because at 10 piles the rule's
+#: 12-point cap is one pile's difference and the issue asks for 60 tries per condition;
+#: the verdict on its first 10 piles is reported as well (``spot_check_first``)
+SPOT_CHECK = "the spot check: a uniform 1 cm mesh, 30 piles (60 tries; 10 piles as first planned)"
+#: the spot check's piles as first planned (its verdict on them is reported)
+SPOT_CHECK_FIRST = 10
 #: the physics preset every condition runs (its mesh replaced by the condition's)
 PHYSICS = "fast"
 
@@ -149,7 +157,7 @@ CONDITIONS: dict[str, Condition] = {
         _uniform(30),
         _uniform(20),
         _uniform(15),
-        _uniform(10, 10, "the spot check: a uniform 1 cm mesh, 10 piles (20 tries)"),
+        _uniform(10, what=SPOT_CHECK),
         _multires(50, 10),
         _multires(30, 10),
         _multires(50, 15),
@@ -158,9 +166,14 @@ CONDITIONS: dict[str, Condition] = {
 }
 
 
+def pile_at(j: int) -> tuple[int, int, str, str]:
+    """Pile ``j`` of the set: (seed, towels, scene, towel kind)."""
+    return (SEED0 + j, *PILE_KINDS[j % len(PILE_KINDS)])
+
+
 def pile_set(n: int) -> list[tuple[int, int, str, str]]:
     """The first ``n`` piles: (seed, towels, scene, towel kind)."""
-    return [(SEED0 + j, *PILE_KINDS[j % len(PILE_KINDS)]) for j in range(n)]
+    return [pile_at(j) for j in range(n)]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -217,13 +230,38 @@ def pile_rows(
     condition: Condition, seed: int, towels: int, scene: str, towel: str, checkpoint=None
 ) -> list:
     """Both planners' tries on one seeded pile under ``condition`` (one row each); the
-    pile's drop resumes from ``checkpoint`` (``towelsim.sim.scene.settle_pile``)."""
+    pile's drop resumes from ``checkpoint`` (``towelsim.sim.scene.settle_pile``).
+
+    A drop that goes unstable or stalls (``SimulationUnstableError``; "stalled": a step of
+    the intersection-free contact ran past ``PhysicsConfig.ipc_max_iterations``) gives one
+    row instead, ``{"not_droppable": {"reason", "message", "towels_dropped"}, ...}``: the
+    pile is counted, never tried, and the condition takes the next seed."""
     from towelsim.experiments.bench.bench_agreement import paired_try
+
+    from towelsim.errors import SimulationUnstableError
 
     preset = condition.preset()
     cfg = preset.scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
     t0 = time.perf_counter()
-    pile = make_pile(cfg, checkpoint=checkpoint)
+    try:
+        pile = make_pile(cfg, checkpoint=checkpoint)
+    except SimulationUnstableError as err:
+        prior = _resumed_wall_time(checkpoint)
+        return [
+            {
+                "condition": condition.name,
+                "seed": seed,
+                "towels": towels,
+                "scene": scene,
+                "towel": towel,
+                "pile_s": round(time.perf_counter() - t0 + prior, 2),
+                "not_droppable": {
+                    "reason": err.reason,
+                    "message": str(err),
+                    "towels_dropped": _towels_dropped(checkpoint),
+                },
+            }
+        ]
     # a resumed drop: the wall time of the earlier runs counts too
     pile_s = time.perf_counter() - t0 + pile.settle_info.get("resumed_wall_time", 0.0)
     start, info = pile.snapshot(), dict(pile.settle_info)
@@ -259,6 +297,30 @@ def pile_rows(
     return rows
 
 
+def _resumed_wall_time(checkpoint) -> float:
+    """The wall time the drop saved in ``checkpoint`` had spent (0 without one)."""
+    return float(_checkpoint_info(checkpoint).get("resumed_wall_time", 0.0))
+
+
+def _towels_dropped(checkpoint) -> int | None:
+    """How many towels the drop saved in ``checkpoint`` had dropped (None: unknown)."""
+    if checkpoint is None or not Path(checkpoint).exists():
+        return None
+    import numpy as np
+
+    with np.load(checkpoint) as f:
+        return len(np.atleast_1d(f["in_pile"]))
+
+
+def _checkpoint_info(checkpoint) -> dict:
+    if checkpoint is None or not Path(checkpoint).exists():
+        return {}
+    import numpy as np
+
+    with np.load(checkpoint) as f:
+        return json.loads(str(f["settle_info"]))
+
+
 def log_path(out: Path, name: str) -> Path:
     return out / f"{name}.jsonl"
 
@@ -269,16 +331,25 @@ def pile_checkpoint(out: Path, name: str, seed: int) -> Path:
     return out / "piles" / f"{name}_{seed}.npz"
 
 
-def read_rows(out: Path) -> list[dict]:
-    """Every row of every condition's log in ``out`` (plain or packed)."""
+def _log_lines(out: Path) -> list[dict]:
     from towelsim.runs.checkpoint import read_text
 
-    rows = []
+    lines = []
     names = {p.name.split(".jsonl")[0] for p in out.glob("*.jsonl*")}
     for name in sorted(names):
         text = read_text(log_path(out, name)) or ""
-        rows += [json.loads(line) for line in text.splitlines() if line.strip()]
-    return rows
+        lines += [json.loads(line) for line in text.splitlines() if line.strip()]
+    return lines
+
+
+def read_rows(out: Path) -> list[dict]:
+    """Every try of every condition's log in ``out`` (plain or packed)."""
+    return [r for r in _log_lines(out) if "not_droppable" not in r]
+
+
+def not_droppable(out: Path) -> list[dict]:
+    """The piles of every condition's log in ``out`` that could not be dropped."""
+    return [r for r in _log_lines(out) if "not_droppable" in r]
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -300,15 +371,22 @@ def run_condition(
     shard: tuple[int, int] = (0, 1),
 ) -> bool:
     """Run the piles of ``condition`` not yet in its log (only those of ``shard``, (K, N):
-    every N-th from the K-th); False if ``stop_at`` came first."""
+    every N-th from the K-th); False if ``stop_at`` came first.
+
+    The condition's piles are the first ``piles`` of the set that drop: a pile whose drop
+    goes unstable or stalls (:func:`pile_rows`) is logged as not droppable and the set
+    goes on to the next seed, the same for every shard."""
     from towelsim.runs.checkpoint import append_line, unpack_file
 
     path = log_path(out, condition.name)
     unpack_file(path)  # a packed log is appended to plain
     done = {r["seed"] for r in read_rows(out) if r["condition"] == condition.name}
+    skipped = {r["seed"] for r in not_droppable(out) if r["condition"] == condition.name}
     k, n = shard
-    for j, (seed, towels, scene, towel) in enumerate(pile_set(piles)):
-        if seed in done or j % n != k:
+    j = -1
+    while (j := j + 1) < piles + len(skipped):
+        seed, towels, scene, towel = pile_at(j)
+        if seed in done or seed in skipped or j % n != k:
             continue
         if stop_at is not None and time.time() >= stop_at:
             return False
@@ -318,9 +396,13 @@ def run_condition(
         for row in rows:  # one write per line: shards share the log
             append_line(path, json.dumps(row))
         saved.unlink(missing_ok=True)
-        outcome = ", ".join(
-            f"{r['planner']} GN {r['gn']}{' caught' if r['caught'] else ''}" for r in rows
-        )
+        if "not_droppable" in rows[0]:
+            skipped.add(seed)
+            outcome = f"not droppable ({rows[0]['not_droppable']['message']}); next seed"
+        else:
+            outcome = ", ".join(
+                f"{r['planner']} GN {r['gn']}{' caught' if r['caught'] else ''}" for r in rows
+            )
         print(
             f"{condition.name} pile {seed} ({towels} {towel}s, {scene}): {outcome} "
             f"[{time.perf_counter() - t0:.0f} s]",
@@ -549,10 +631,15 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         by_name.setdefault(r["condition"], []).append(r)
     reference, default, checks = choose(by_name)
     conditions = {n: condition_stats(by_name[n]) for n in sorted(by_name, key=_order)}
+    skipped = not_droppable(out)
     for n, stats in conditions.items():
         c = CONDITIONS.get(n)
         stats["description"] = c.description if c else ""
         stats["planned_piles"] = c.piles if c else None
+        # piles that could not be dropped under the condition, replaced by the next seeds
+        stats["not_droppable"] = [
+            {"seed": r["seed"], **r["not_droppable"]} for r in skipped if r["condition"] == n
+        ]
     pile20 = None
     if (out / "pile20.json").exists():
         p = json.loads((out / "pile20.json").read_text())
@@ -572,6 +659,7 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "conditions": conditions,
         "pile20": pile20,
         "agreements": checks,
+        "spot_check_first": spot_check_first(by_name),
         "provisional": provisional(by_name),
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
@@ -588,6 +676,22 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "physics": PHYSICS,
         "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
+
+
+def spot_check_first(by_name: dict[str, list[dict]]) -> dict:
+    """The spot check as first planned: the next coarser uniform condition against the
+    finest's first :data:`SPOT_CHECK_FIRST` piles (20 tries), once it has them; reported
+    beside the verdict on all its piles, never used for choosing."""
+    uniform = sorted((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
+    spot, candidate = uniform[0], uniform[1]
+    if spot not in by_name or candidate not in by_name:
+        return {}
+    seeds = sorted({r["seed"] for r in by_name[spot]})[:SPOT_CHECK_FIRST]
+    if len(seeds) < SPOT_CHECK_FIRST:
+        return {}
+    first = [r for r in by_name[spot] if r["seed"] in seeds]
+    check = agreement(first, by_name[candidate])
+    return {"spot": spot, "candidate": candidate, "seeds": seeds, "check": check}
 
 
 def provisional(by_name: dict[str, list[dict]]) -> dict:

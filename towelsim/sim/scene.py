@@ -63,6 +63,9 @@ FROZEN_INERTIA = 1.0
 #: pre-deformed towel, 7 cm for a hung one, whose crumpling amplifies it).
 CONTACT_MEMORY = ("flexvert_conage", "flexvert_lambda")
 
+#: :attr:`PhysicsConfig.ipc_max_iterations`'s default
+IPC_MAX_ITERATIONS = 10_000
+
 #: Where parked towels wait: far from the scene, one above the other.
 PARK_ORIGIN = np.array([6.0, 0.0, 4.0])
 PARK_SPACING = 0.05
@@ -101,6 +104,14 @@ class PhysicsConfig:
     #: along (``experiments/studies/grasp_lab.md``, "Clumps"). Built intersection-free, the same
     #: piles press with ~1.7x their weight and a lifted towel comes up alone.
     intersection_free_drop: bool = True
+    #: the most solver iterations one step of the intersection-free contact may take (in
+    #: any island) before the drop counts as stalled (``SimulationUnstableError``, reason
+    #: ``"stalled"``): MuJoCo 4.2 puts no cap on that solve, and one 1 cm pile's drop ran
+    #: into 72,057 iterations (205 s) per 5 ms step, about a day per towel. Chosen far
+    #: above what drops that finish need (BENCHMARKS.md, "Stalled drops"). It only decides
+    #: when to give up and changes no step, so it is left out of the config's ``repr`` (and
+    #: of the signature saved states are checked against).
+    ipc_max_iterations: int | None = dataclasses.field(default=IPC_MAX_ITERATIONS, repr=False)
     #: arena memory per flex vertex (bytes); flat-stacked cloth makes ~15 contacts/vertex.
     memory_per_vertex: int = 200_000
     memory_base: int = 64 << 20
@@ -199,6 +210,9 @@ class SceneConfig:
                 )
         if self.physics.timestep <= 0:
             raise ConfigError(f"timestep must be positive, got {self.physics.timestep}")
+        budget = self.physics.ipc_max_iterations
+        if budget is not None and budget < 1:
+            raise ConfigError(f"ipc_max_iterations must be at least 1 (or None), got {budget}")
 
 
 def _set_ipc(model: mujoco.MjModel, flexes: list[int], on: bool) -> None:
@@ -610,6 +624,7 @@ class TowelScene:
                 qpos, pinned, dof = self._pinned
                 self.data.qpos[qpos] = pinned
                 self.data.qvel[dof] = 0.0
+            self.monitor.check_step(self.data)
             if (k + 1) % every == 0 or k == n - 1:
                 self.monitor.check(self.data, self._active_vertices())
 
@@ -787,9 +802,11 @@ class TowelScene:
             return
         flexes = [t.flex_id for t in self.towels]
         _set_ipc(self.model, flexes, True)
+        self.monitor.max_iterations = self.cfg.physics.ipc_max_iterations
         try:
             yield
         finally:
+            self.monitor.max_iterations = None
             _set_ipc(self.model, flexes, False)
             mujoco.mj_forward(self.model, self.data)
 

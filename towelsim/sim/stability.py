@@ -2,7 +2,9 @@
 
 An unstable run must never pass silently into a result. :class:`StabilityMonitor` is
 called by the scene every few steps and raises
-:class:`~towelsim.errors.SimulationUnstableError` (with the seed) on the first sign.
+:class:`~towelsim.errors.SimulationUnstableError` (with the seed) on the first sign. A step
+of the intersection-free contact whose solve runs past an iteration budget (MuJoCo puts no
+cap on it) is a *stalled* simulation, raised the same way (:meth:`StabilityMonitor.check_step`).
 """
 
 from __future__ import annotations
@@ -60,6 +62,9 @@ class StabilityMonitor:
         self.bounds = bounds
         self.seed = seed
         self._seen = {w: 0 for w in FATAL_WARNINGS}
+        #: while set, a step whose solver ran more iterations than this (in any island) is
+        #: stalled (:meth:`check_step`); the scene sets it for its intersection-free blocks
+        self.max_iterations: int | None = None
 
     def sync(self, data: mujoco.MjData) -> None:
         """Take the warnings already counted in ``data`` as seen (after a restore)."""
@@ -76,6 +81,22 @@ class StabilityMonitor:
                 self._fail(data, f"MuJoCo warning: {meaning}", "warning")
         if len(active_vertices) and not self.bounds.contains(active_vertices).all():
             self._fail(data, "towel vertices escaped the scene bounds", "escaped")
+
+    def check_step(self, data: mujoco.MjData) -> None:
+        """Raise if the step just taken ran more solver iterations than
+        :attr:`max_iterations` (``reason="stalled"``): the intersection-free contact's solve
+        has no iteration cap of its own, and a step that needs tens of thousands of
+        iterations takes minutes, every step after it as well."""
+        if self.max_iterations is None:
+            return
+        used = int(data.solver_niter[: max(1, data.nisland)].max())
+        if used > self.max_iterations:
+            self._fail(
+                data,
+                f"the step's solve took {used} iterations, over the budget of "
+                f"{self.max_iterations} (PhysicsConfig.ipc_max_iterations)",
+                "stalled",
+            )
 
     def _fail(self, data: mujoco.MjData, what: str, reason: str) -> None:
         raise SimulationUnstableError(
