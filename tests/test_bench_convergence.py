@@ -110,6 +110,11 @@ def test_no_reference_while_the_spot_check_is_unfinished_or_disagrees(tmp_path):
     # the verdict on the spot check's first 10 piles (20 tries) is reported, not used
     assert s["spot_check_first"]["check"]["agrees"]
     assert s["spot_check_first"]["seeds"] == [bc.SEED0 + j for j in range(10)]
+    bc.write_report(tmp_path, None, None)
+    assert (
+        "as first planned (`uniform_10mm`'s first 10 piles, 20 tries"
+        in (tmp_path / "summary.md").read_text()
+    )
     more = _rows("uniform_10mm", {"highest_point": 1.0, "convex_wrinkle": 1.0}, 30, 1)
     _write(tmp_path, more[20:])
     s = bc.summary(tmp_path)
@@ -149,6 +154,10 @@ def test_a_pile_that_cannot_be_dropped_is_logged_and_the_next_seed_taken(tmp_pat
     assert ran == [bc.SEED0 + 5]
     s = bc.summary(tmp_path)
     assert s["conditions"]["uniform_10mm"]["tries"] == 2 * 4
+    bc.write_report(tmp_path, None, None)
+    assert (
+        "`uniform_10mm` pile 5001: stalled after 2 towels" in (tmp_path / "summary.md").read_text()
+    )
     assert s["conditions"]["uniform_10mm"]["not_droppable"] == [
         {
             "seed": bc.SEED0 + 1,

@@ -69,3 +69,26 @@ def test_the_benchmark_logs_a_stalled_pile_as_not_droppable(tmp_path, monkeypatc
     assert row["seed"] == bc.SEED0 and row["pile_s"] > 0
     assert row["not_droppable"]["reason"] == "stalled"
     assert row["not_droppable"]["towels_dropped"] == 1
+
+
+def test_the_drop_iterations_study_records_every_step_of_a_drop(tmp_path):
+    import argparse
+    import json
+
+    from towelsim.experiments.studies import drop_iterations
+
+    parser = argparse.ArgumentParser()
+    drop_iterations.add_arguments(parser)
+    out = tmp_path / "steps.json"
+    args = ["--condition", "uniform_50mm", "--seed", str(bc.SEED0), "--towels", "1"]
+    assert drop_iterations.run(parser.parse_args([*args, "--out", str(out)])) == 0
+    steps = json.loads(out.read_text())["steps"]
+    # the first towel's drop, step by step: at least its minimum drop time of 5 ms steps
+    assert len(steps) >= round(CFG.settle.drop_min_time / CFG.physics.timestep)
+    assert {s["towel"] for s in steps} == {0} and max(s["iterations"] for s in steps) >= 1
+    times = [s["t"] for s in steps]
+    assert times == sorted(times) and len(set(times)) == len(times)
+    with pytest.raises(ConfigError, match="--steps needs --checkpoint"):
+        drop_iterations.run(parser.parse_args([*args, "--steps", "2"]))
+    with pytest.raises(ConfigError, match="unknown condition"):
+        drop_iterations.run(parser.parse_args(["--condition", "uniform_7mm"]))

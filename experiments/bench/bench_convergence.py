@@ -10,12 +10,17 @@ with Wilson intervals, and the median try's wall time.
 
 * **Piles.** Pile ``j`` of the set is one of eight kinds in turn (3 and 5 towels, table and
   basket, square towels and towels; :data:`PILE_KINDS`) with seed ``SEED0 + j``. Every
-  condition runs the same first N piles, so conditions can be compared pile by pile.
+  condition runs the same first N piles, so conditions can be compared pile by pile. A
+  pile whose drop goes unstable or stalls under a condition (a step of the
+  intersection-free contact past ``PhysicsConfig.ipc_max_iterations``) is logged as not
+  droppable under it, reported, and replaced by the next seed; comparisons pair the piles
+  both conditions ran.
 * **Tries.** On each settled pile, each planner (:data:`PLANNERS`) makes one try from the
   same state, with the same camera noise: 2 tries per pile.
 * **Conditions** (:data:`CONDITIONS`). ``uniform_<mm>mm``: the pile dropped and picked on
-  one uniform mesh (5, 3, 2 and 1.5 cm with 30 piles, 60 tries; 1 cm with 10 piles, the
-  spot check that says whether 1.5 cm is converged). ``multires_<pile>_<grasp>``: the pile
+  one uniform mesh (5, 3, 2, 1.5 and 1 cm with 30 piles, 60 tries; the 1 cm is the spot
+  check that says whether 1.5 cm is converged, planned at 10 piles at first, and its
+  verdict on them is reported too, :data:`SPOT_CHECK`). ``multires_<pile>_<grasp>``: the pile
   dropped on the coarse mesh, the cloth near each grasp re-meshed to the grasp spacing
   (:mod:`towelsim.sim.multires`) from the approach until the lift has ended;
   ``multires_<pile>_<grasp>_top<mm>``: the same with the pile's top towel (the last dropped)
@@ -777,28 +782,24 @@ def markdown(s: dict) -> str:
             )
     lines += ["", "## Agreement", ""]
     for pair, check in s["agreements"].items():
-        if "highest_point" not in check:
-            continue
-        parts = []
-        for p in PLANNERS:
-            for share in ("caught", "gn1"):
-                d = check[p][share]["difference"]
-                interval = ""
-                if d.get("low") is not None and d["low"] == d["low"]:
-                    interval = f" [{100 * d['low']:+.0f}, {100 * d['high']:+.0f}]"
-                parts.append(
-                    f"{p} {share} {100 * (d['estimate'] or 0):+.1f} pt{interval}"
-                    f"{'' if check[p][share]['agrees'] else ' (no)'}"
-                )
-        for kind, k in check.get("kinds", {}).items():
-            if not k["agrees"]:
-                d = k["difference"]
-                parts.append(
-                    f"caught on {kind.replace('=', ' = ')} {100 * d['estimate']:+.1f} pt "
-                    f"[{100 * d['low']:+.0f}, {100 * d['high']:+.0f}] (no)"
-                )
-        verdict = "agrees" if check["agrees"] else "does not agree"
-        lines.append(f"* {pair}: {verdict} ({'; '.join(parts)})")
+        if "highest_point" in check:
+            lines.append(f"* {pair}: {_agreement_text(check)}")
+    first = s.get("spot_check_first") or {}
+    if first:
+        lines += [
+            "",
+            f"The spot check as first planned (`{first['spot']}`'s first {len(first['seeds'])} "
+            f"piles, {2 * len(first['seeds'])} tries; reported, not used for choosing): "
+            f"`{first['candidate']}` {_agreement_text(first['check'])}.",
+        ]
+    gone = [(n, d) for n, c in s["conditions"].items() for d in c.get("not_droppable", [])]
+    if gone:
+        lines += ["", "Piles that could not be dropped (each replaced by the next seed):", ""]
+        lines += [
+            f"* `{n}` pile {d['seed']}: {d['reason']} after {d['towels_dropped']} towels "
+            f"({d['message']})"
+            for n, d in gone
+        ]
     prov = s.get("provisional") or {}
     if prov:
         lines += [
@@ -847,6 +848,31 @@ def markdown(s: dict) -> str:
             f"over {p['tries']} tries (the pile took {p['pile_s']} s to drop and settle)."
         )
     return "\n".join(lines) + "\n"
+
+
+def _agreement_text(check: dict) -> str:
+    """One agreement (:func:`agreement`) in words: the verdict, each difference with its
+    interval, and the kinds of pile that do not agree."""
+    parts = []
+    for p in PLANNERS:
+        for share in ("caught", "gn1"):
+            d = check[p][share]["difference"]
+            interval = ""
+            if d.get("low") is not None and d["low"] == d["low"]:
+                interval = f" [{100 * d['low']:+.0f}, {100 * d['high']:+.0f}]"
+            parts.append(
+                f"{p} {share} {100 * (d['estimate'] or 0):+.1f} pt{interval}"
+                f"{'' if check[p][share]['agrees'] else ' (no)'}"
+            )
+    for kind, k in check.get("kinds", {}).items():
+        if not k["agrees"]:
+            d = k["difference"]
+            parts.append(
+                f"caught on {kind.replace('=', ' = ')} {100 * d['estimate']:+.1f} pt "
+                f"[{100 * d['low']:+.0f}, {100 * d['high']:+.0f}] (no)"
+            )
+    verdict = "agrees" if check["agrees"] else "does not agree"
+    return f"{verdict} ({'; '.join(parts)})"
 
 
 def figure(s: dict, path: Path) -> None:
