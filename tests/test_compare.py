@@ -28,6 +28,7 @@ def test_compare_two_planners_on_paired_piles(tmp_path):
     assert seeds[("highest_point", 1)] == seeds[("convex_wrinkle", 1)]  # the same pile
     md = (tmp_path / "compare.md").read_text()
     assert "convex_wrinkle − highest_point" in md
+    assert "**Mesh-dependent, not a result:**" in md and data["mesh"]["converged"] is False
     assert data["figure"] == "compare.png" and "![compare.png](compare.png)" in md
     assert (tmp_path / "compare.png").stat().st_size > 0
     assert data["gallery"] == "gallery.png" and "![gallery.png](gallery.png)" in md

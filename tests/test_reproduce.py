@@ -225,6 +225,11 @@ def test_the_end_of_a_run_prints_every_table_beside_the_paper(serial, tmp_path, 
     text = capsys.readouterr().out
     assert "Table 6: GN 0/1/2 = " in text and "paper 21/75/4 in 100, 75.0%" in text
     assert f"summary: {out / 'summary.md'}" in text
+    # no cloth is converged yet: the run says its numbers depend on the mesh, everywhere
+    assert "not a result: the cloth (" in text
+    for name in ("summary.md", "table_6.md"):
+        assert "**Mesh-dependent, not a result:**" in (out / name).read_text()
+    assert json.loads((out / "summary.json").read_text())["mesh"]["converged"] is False
 
 
 def test_report_needs_a_run_with_the_same_arguments(serial, tmp_path):

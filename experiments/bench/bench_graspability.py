@@ -158,6 +158,9 @@ def run(args: argparse.Namespace) -> int:
             )
     rows = read_frames(args.out)
     summary = summarise(rows, names, depths)
+    from towelsim.reporting.mesh import mesh_record
+
+    summary["mesh"] = mesh_record(args.physics)
     summary["settings"] = {
         "command": " ".join(getattr(args, "_argv", [])),
         "physics": args.physics,
@@ -544,6 +547,7 @@ def markdown(s: dict) -> str:
     lines = [
         f"# Graspability: {s['frames']} frames from {s['piles']} piles",
         "",
+        *([s["mesh"]["note"], ""] if (s.get("mesh") or {}).get("note") else []),
         "Label at the pick's depth (hit: one towel between the pads; double: several; "
         "miss: none or no grasp). Rates with Wilson 95 % intervals.",
         "",

@@ -87,6 +87,7 @@ def _print(data: dict, log: Path | None = None) -> None:
     """Each planner's success, the paired differences, and the tries that raised MuJoCo
     warnings (with the log file ``log`` that holds their text, if it was written)."""
     from towelsim.logs import written_log
+    from towelsim.reporting.mesh import console_line
     from towelsim.reporting.tally import warnings_line
 
     for row in data["planners"]:
@@ -94,6 +95,9 @@ def _print(data: dict, log: Path | None = None) -> None:
     for pair in data["differences"]:
         print(f"{pair['b']} - {pair['a']}: {pair['paired_text']}")
     print(warnings_line(data["mujoco_warnings"], written_log(log)))
+    mesh = console_line(data.get("mesh"))
+    if mesh:
+        print(mesh)
 
 
 def config_from_args(args: argparse.Namespace):
@@ -156,6 +160,7 @@ def comparison(cfg, results) -> dict:
     """Each planner's rate and GN shares; every pairwise difference, paired by pile; the
     MuJoCo warnings of all the tries."""
     from towelsim.reporting import report
+    from towelsim.reporting.mesh import mesh_record
     from towelsim.reporting.stats import unpaired_difference, wilson
     from towelsim.reporting.tally import (
         failure_counts,
@@ -211,6 +216,7 @@ def comparison(cfg, results) -> dict:
     warnings = {**warning_counts(every), "tries_by_name": warning_tries(every)}
     return {
         "config": dataclasses.asdict(cfg),
+        "mesh": mesh_record(cfg.physics),
         "planners": rows,
         "differences": pairs,
         "mujoco_warnings": warnings,
@@ -222,6 +228,8 @@ def markdown(data: dict) -> str:
 
     cfg, run = data["config"], data["run"]
     lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]
+    note = (data.get("mesh") or {}).get("note")
+    lines += [note, ""] if note else []
     if run.get("report_only"):
         lines += [f"**{run.get('report_label', 'partial report')}:** {run['report_only']}.", ""]
     lines += [

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from towelsim.reporting import report
+from towelsim.reporting.mesh import console_line, mesh_record
 from towelsim.reporting.stats import Interval, unpaired_difference, wilson
 from towelsim.reporting.tally import (
     failure_counts,
@@ -36,6 +37,7 @@ def summary_data(cfg, outcome, arms: dict[str, int], papers: dict, meta: dict, f
             "resumed_tries": outcome.resumed_tries,
             "dropped_log_lines": outcome.dropped_log_lines,
         },
+        "mesh": mesh_record(cfg.physics),
         "tables": tables,
         "failures": failure_counts(records),
         "replans": replan_counts(records),
@@ -136,7 +138,8 @@ def console_lines(data: dict, log: Path | None = None) -> list[str]:
             f"{_back(five_six['paper_unpaired']).points()}"
         )
     lines.append(warnings_line(data["mujoco_warnings"], log))
-    return lines
+    mesh = console_line(data.get("mesh"))
+    return lines + ([mesh] if mesh else [])
 
 
 def _back(d: dict) -> Interval:
@@ -147,6 +150,8 @@ def _back(d: dict) -> Interval:
 def summary_markdown(data: dict) -> str:
     """The summary as Markdown."""
     lines = ["# towelsim reproduction of Wang et al. (Sensors 2019), Tables 1–6", ""]
+    note = (data.get("mesh") or {}).get("note")
+    lines += [note, ""] if note else []
     lines += _run_lines(data["run"]) + [""]
     lines += ["## Success rates (GN = 1), Wilson 95 % intervals", ""]
     lines += [

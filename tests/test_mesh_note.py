@@ -1,0 +1,28 @@
+"""Every report of tries says whether its cloth is converged (``towelsim.reporting.mesh``)."""
+
+from __future__ import annotations
+
+from towelsim.presets import PRESETS
+from towelsim.reporting import mesh
+
+
+def test_every_preset_is_mesh_dependent_while_no_cloth_is_converged():
+    assert mesh.CONVERGED_PRESETS == frozenset()  # the convergence benchmark names none yet
+    for name in PRESETS:
+        note = mesh.mesh_note(name)
+        assert note.startswith("**Mesh-dependent, not a result:**")
+        assert "no towel mesh is converged yet" in note
+    assert "5 cm towels" in mesh.mesh_note("coarse")
+    assert mesh.mesh_text("multires") == "5 cm towels, re-meshed to 1 cm under the gripper"
+    assert mesh.mesh_text(None) == mesh.mesh_text("fast") == "3 cm towels"  # the default
+    assert mesh.mesh_text("mine") == "the `mine` preset's towels"
+
+
+def test_a_converged_preset_carries_no_note_and_the_others_name_it(monkeypatch):
+    monkeypatch.setattr(mesh, "CONVERGED_PRESETS", frozenset({"multires"}))
+    assert mesh.mesh_note("multires") is None
+    record = mesh.mesh_record("multires")
+    assert record["converged"] and record["note"] is None and mesh.console_line(record) is None
+    assert "converged: `multires`" in mesh.mesh_note("coarse")
+    line = mesh.console_line(mesh.mesh_record("coarse"))
+    assert line.startswith("not a result: the cloth (5 cm towels)")

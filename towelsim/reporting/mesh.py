@@ -1,0 +1,78 @@
+"""Does a run's outcome depend on the towel mesh? The note every report of tries carries.
+
+A number this benchmark publishes is a result only if it does not change when the cloth is
+meshed finer. ``towelsim bench convergence`` (``experiments/results/convergence/``) decides
+which cloth is converged: its reference (the finest uniform mesh that agrees with the next
+finer one) and the conditions that agree with the reference. Until a physics preset is one
+of them (:data:`CONVERGED_PRESETS`), every report made with it says that its numbers
+change with the mesh, beside the numbers: ``summary.md``, ``table_N.md``, ``compare.md``,
+the end of ``towelsim reproduce`` and ``towelsim compare``, and the JSON they write
+(``mesh``: :func:`mesh_record`).
+"""
+
+from __future__ import annotations
+
+#: physics presets whose cloth ``towelsim bench convergence`` has found converged (the
+#: reference's, or one that agrees with it); none yet: the outcome still moves between 2 and
+#: 1.5 cm, and the 1 cm spot check has not settled whether 1.5 cm is converged
+CONVERGED_PRESETS: frozenset[str] = frozenset()
+
+#: where the convergence benchmark's committed report is
+CONVERGENCE = "experiments/results/convergence/"
+
+
+def mesh_text(physics: str | None) -> str:
+    """How the preset ``physics`` meshes the towels, in words ("5 cm towels", "5 cm
+    towels re-meshed to 1 cm under the gripper")."""
+    from towelsim.presets import PRESETS, get_preset
+
+    if physics is not None and physics not in PRESETS:
+        return f"the `{physics}` preset's towels"
+    p = get_preset(physics)
+    text = f"{100 * p.mesh_spacing:g} cm towels"
+    if p.top_layer is not None:
+        text += f", the top {p.top_layer.towels} at {100 * p.top_layer.spacing:g} cm"
+    if p.pick.refine is not None:
+        text += f", re-meshed to {100 * p.pick.refine.spacing:g} cm under the gripper"
+    return text
+
+
+def converged(physics: str | None) -> bool:
+    """Whether ``physics``'s cloth is converged by the convergence benchmark."""
+    from towelsim.presets import get_preset
+
+    name = physics if physics is not None else get_preset(None).name
+    return name in CONVERGED_PRESETS
+
+
+def mesh_note(physics: str | None) -> str | None:
+    """The sentence a report of tries made under ``physics`` carries (Markdown), or None
+    if its cloth is converged."""
+    if converged(physics):
+        return None
+    which = (
+        f"converged: {', '.join(f'`{n}`' for n in sorted(CONVERGED_PRESETS))}"
+        if CONVERGED_PRESETS
+        else "no towel mesh is converged yet: the outcome still moves between 2 and 1.5 cm"
+    )
+    return (
+        f"**Mesh-dependent, not a result:** these tries ran on {mesh_text(physics)}, which "
+        f"`towelsim bench convergence` does not find converged ({which}; "
+        f"`{CONVERGENCE}`). Their numbers change when the mesh is halved, and measure "
+        "the mesh as much as the planners."
+    )
+
+
+def mesh_record(physics: str | None) -> dict:
+    """The JSON form: the mesh in words, whether it is converged, and the note."""
+    return {"mesh": mesh_text(physics), "converged": converged(physics), "note": mesh_note(physics)}
+
+
+def console_line(record: dict | None) -> str | None:
+    """What the end of a run prints for :func:`mesh_record` ``record`` (None: converged)."""
+    if not record or not record.get("note"):
+        return None
+    return (
+        f"not a result: the cloth ({record['mesh']}) is not converged by `towelsim bench "
+        "convergence`, and these numbers change when the mesh is halved"
+    )
