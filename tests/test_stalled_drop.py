@@ -92,3 +92,20 @@ def test_the_drop_iterations_study_records_every_step_of_a_drop(tmp_path):
         drop_iterations.run(parser.parse_args([*args, "--steps", "2"]))
     with pytest.raises(ConfigError, match="unknown condition"):
         drop_iterations.run(parser.parse_args(["--condition", "uniform_7mm"]))
+
+
+def test_a_run_begun_under_another_budget_has_the_same_identity():
+    import json
+
+    from towelsim.paper.protocols import ReproduceConfig, table_specs
+    from towelsim.runs.campaign import identity
+    from towelsim.runs.stack import settings_dict
+    from towelsim.sim.scene import PhysicsConfig
+
+    tight = PhysicsConfig(ipc_max_iterations=5)
+    assert settings_dict(tight) == settings_dict(PhysicsConfig(ipc_max_iterations=None))
+    assert settings_dict(tight) == {
+        k: v for k, v in dataclasses.asdict(tight).items() if k != "ipc_max_iterations"
+    }
+    ident = identity("reproduce", table_specs(ReproduceConfig(tables=(5,), physics="coarse")))
+    assert "ipc_max_iterations" not in json.dumps(ident)  # a run from before it resumes

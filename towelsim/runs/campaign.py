@@ -52,8 +52,9 @@ def identity(kind: str, specs: list[ExperimentSpec]) -> dict:
     default changed between sessions (a preset's, the sensor's, a planner's, a towel
     kind's, the replanning's) must not mix into one run."""
     from towelsim.presets import get_preset
+    from towelsim.runs.stack import settings_dict
 
-    presets = {s.physics: dataclasses.asdict(get_preset(s.physics)) for s in specs}
+    presets = {s.physics: settings_dict(get_preset(s.physics)) for s in specs}
     presets = json.loads(json.dumps(presets))  # as read back from run.json (lists, not tuples)
     stacks = {}
     for s in specs:

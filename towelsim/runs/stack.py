@@ -38,6 +38,23 @@ from towelsim.sensing.sensor import D435Config
 from towelsim.sim.scene import SceneConfig
 
 
+def settings_dict(obj: Any) -> Any:
+    """``dataclasses.asdict`` less the fields declared with ``repr=False``: settings that
+    change no result, only when to give up (``PhysicsConfig.ipc_max_iterations``). A run's
+    identity (``towelsim.runs.campaign.identity``) and its settings tree leave them out, as
+    a saved state's signature (the config's ``repr``) does, so that a run begun before such
+    a setting existed, or under another value of it, resumes."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {
+            f.name: settings_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr
+        }
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(settings_dict(v) for v in obj)
+    if isinstance(obj, dict):
+        return {k: settings_dict(v) for k, v in obj.items()}
+    return obj
+
+
 @dataclasses.dataclass(frozen=True)
 class StackSpec:
     """Every setting of a pick stack (see the module docstring).
@@ -133,15 +150,15 @@ class StackSpec:
         from towelsim.sim.layouts import get_layout
         from towelsim.sim.towels import get_towel_kind
 
-        tree: dict[str, Any] = dataclasses.asdict(self)
-        tree["towel_kind"] = dataclasses.asdict(get_towel_kind(self.scene.towel))
-        tree["layout"] = dataclasses.asdict(get_layout(self.scene.scene))
+        tree: dict[str, Any] = settings_dict(self)
+        tree["towel_kind"] = settings_dict(get_towel_kind(self.scene.towel))
+        tree["layout"] = settings_dict(get_layout(self.scene.scene))
         if self.scene.robot:
             arm = self.scene.arm or robot_config(self.scene.scene)
-            tree["robot"] = dataclasses.asdict(arm)
+            tree["robot"] = settings_dict(arm)
         if self.planner is not None:
             config = planners.default_config(self.planner)
-            tree["planner_config"] = dataclasses.asdict(
+            tree["planner_config"] = settings_dict(
                 dataclasses.replace(config, **self.planner_overrides)
             )
         if not seed:
