@@ -296,3 +296,25 @@ def test_a_relaxation_with_the_rest_frozen_moves_only_the_refined_cloth(pile):
     finally:
         patch.abandon()
         pile.restore(snapshot)
+
+
+def test_an_intersection_free_relaxation_is_under_the_drops_iteration_budget(pile, monkeypatch):
+    import dataclasses
+
+    from towelsim.errors import SimulationUnstableError
+
+    snapshot = pile.snapshot()
+    tight = dataclasses.replace(pile.cfg.physics, ipc_max_iterations=0)
+    monkeypatch.setattr(pile, "cfg", dataclasses.replace(pile.cfg, physics=tight))
+    patch = _patch(pile, relax_intersection_free=True)
+    top = pile.in_pile[-1]
+    point = pile.vertices(top)[pile.triangles(top)].mean(axis=1)[0]  # a triangle's centre
+    try:
+        with pytest.raises(SimulationUnstableError) as err:
+            patch.begin(point, np.array([0.0, 0.0, -1.0]))
+        assert err.value.reason == "stalled"
+        assert pile.monitor.max_iterations is None  # the budget ends with the relaxation
+    finally:
+        patch.abandon()
+        monkeypatch.undo()
+        pile.restore(snapshot)

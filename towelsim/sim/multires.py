@@ -356,12 +356,14 @@ class FinePatch:
                 refined = {r.towel for r in self.refined}
                 held = sorted(set(frozen) | (set(s.in_pile) - refined))
                 s.freeze(held)
-            if ipc:
+            if ipc:  # under the drop's iteration budget too (a stalled relax is unstable)
                 _set_ipc(s.model, flexes, True)
+                s.monitor.max_iterations = s.cfg.physics.ipc_max_iterations
             try:
                 s.step(steps)
             finally:
                 if ipc:
+                    s.monitor.max_iterations = None
                     _set_ipc(s.model, flexes, False)
                 if self.cfg.relax_frozen and frozen:
                     s.freeze(frozen)  # back to the try's own frozen towels
