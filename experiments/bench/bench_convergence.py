@@ -789,7 +789,7 @@ def markdown(s: dict) -> str:
         lines += [
             "",
             f"The spot check as first planned (`{first['spot']}`'s first {len(first['seeds'])} "
-            f"piles, {2 * len(first['seeds'])} tries; reported, not used for choosing): "
+            f"piles, {len(PLANNERS) * len(first['seeds'])} tries; reported, not used for choosing): "
             f"`{first['candidate']}` {_agreement_text(first['check'])}.",
         ]
     gone = [(n, d) for n, c in s["conditions"].items() for d in c.get("not_droppable", [])]

@@ -6,8 +6,9 @@ which cloth is converged: its reference (the finest uniform mesh that agrees wit
 finer one) and the conditions that agree with the reference. Until a physics preset is one
 of them (:data:`CONVERGED_PRESETS`), every report made with it says that its numbers
 change with the mesh, beside the numbers: ``summary.md``, ``table_N.md``, ``compare.md``,
-the end of ``towelsim reproduce`` and ``towelsim compare``, and the JSON they write
-(``mesh``: :func:`mesh_record`).
+``bench graspability``'s ``graspability.md``, ``rl_compare``'s ``results.md``, the end of
+``towelsim reproduce`` and ``towelsim compare``, and the JSON they write (``mesh``:
+:func:`mesh_record`). ``experiments/results/README.md`` lists the committed runs so.
 """
 
 from __future__ import annotations
