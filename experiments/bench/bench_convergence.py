@@ -789,8 +789,8 @@ def markdown(s: dict) -> str:
         lines += [
             "",
             f"The spot check as first planned (`{first['spot']}`'s first {len(first['seeds'])} "
-            f"piles, {len(PLANNERS) * len(first['seeds'])} tries; reported, not used for choosing): "
-            f"`{first['candidate']}` {_agreement_text(first['check'])}.",
+            f"piles, {len(PLANNERS) * len(first['seeds'])} tries; reported, not used for "
+            f"choosing): `{first['candidate']}` {_agreement_text(first['check'])}.",
         ]
     gone = [(n, d) for n, c in s["conditions"].items() for d in c.get("not_droppable", [])]
     if gone:
