@@ -6,8 +6,8 @@ from towelsim.presets import PRESETS
 from towelsim.reporting import mesh
 
 
-def test_every_preset_is_mesh_dependent_while_no_cloth_is_converged():
-    assert mesh.CONVERGED_PRESETS == frozenset()  # the convergence benchmark names none yet
+def test_every_preset_is_mesh_dependent_while_no_cloth_is_converged(monkeypatch):
+    monkeypatch.setattr(mesh, "CONVERGED_PRESETS", frozenset())
     for name in PRESETS:
         note = mesh.mesh_note(name)
         assert note.startswith("**Mesh-dependent, not a result:**")
@@ -26,3 +26,21 @@ def test_a_converged_preset_carries_no_note_and_the_others_name_it(monkeypatch):
     assert "converged: `multires`" in mesh.mesh_note("coarse")
     line = mesh.console_line(mesh.mesh_record("coarse"))
     assert line.startswith("not a result: the cloth (5 cm towels)")
+
+
+def test_the_converged_presets_are_what_the_committed_benchmark_says():
+    """The benchmark decides, not this code: while the committed convergence report names no
+    reference, no preset is converged; once it names a default, that preset is converged
+    and the package's default."""
+    import json
+    from pathlib import Path
+
+    from towelsim.presets import DEFAULT_PRESET
+
+    report = Path(__file__).resolve().parents[1] / mesh.CONVERGENCE / "convergence.json"
+    decided = json.loads(report.read_text())
+    if decided["reference"] is None or decided["default"] is None:
+        assert mesh.CONVERGED_PRESETS == frozenset()
+    else:
+        assert decided["default"] in mesh.CONVERGED_PRESETS
+        assert DEFAULT_PRESET == decided["default"]
