@@ -268,3 +268,49 @@ def test_the_top_layer_is_meshed_at_its_own_spacing():
     from towelsim.sim.scene import _config_text
 
     assert "top_layer" not in _config_text(dataclasses.replace(cfg, top_layer=None))
+
+
+def test_a_towel_that_fits_the_basket_under_no_yaw_is_crumpled_again_not_crushed():
+    """Pile 5007 of the convergence benchmark at 1.5 cm: its third towel's crumpled shape
+    fits the basket's drop region under no yaw. Clipped to the region, as it was, the edges
+    beyond it were crushed to half their length (max strain 0.51); crumpled again, the
+    start shape keeps the crumple's own strain bound and lies inside the region."""
+    import numpy as np
+
+    from towelsim.presets import get_preset
+    from towelsim.sim.crumple import max_strain
+
+    cfg = get_preset("fast").scene_config(
+        scene="basket", towel="towel", num_towels=5, seed=5007, mesh_spacing=0.015
+    )
+    s = build_scene(cfg)
+    half = np.asarray(s.layout.drop_half_extent)
+    for i in range(cfg.num_towels):
+        pose, t = s.drop_pose(i), s.towels[i]
+        assert max_strain(t.flat, pose, np.asarray(t.edges)) <= cfg.crumple.max_strain
+        assert (np.abs(pose[:, :2]) <= half + 1e-9).all()  # the jitter keeps it inside
+
+
+def test_a_shape_that_never_fits_is_compressed_evenly_into_the_region(monkeypatch):
+    import dataclasses
+
+    import numpy as np
+
+    from towelsim.sim import scene as scene_module
+    from towelsim.sim.crumple import max_strain
+
+    s = build_scene(SceneConfig(scene="basket", towel="towel", num_towels=1, seed=1))
+    small = dataclasses.replace(s.layout, drop_half_extent=(0.2, 0.12), drop_jitter=(0.0, 0.0))
+    monkeypatch.setattr(s, "layout", small)
+    calls = []
+    crumple = scene_module.crumple
+    monkeypatch.setattr(
+        scene_module, "crumple", lambda *a, **k: calls.append(1) or crumple(*a, **k)
+    )
+    pose, t = s.drop_pose(0), s.towels[0]
+    assert len(calls) == 1 + scene_module.FIT_REDRAWS  # crumpled again, then compressed
+    assert (np.abs(pose[:, :2]) <= np.asarray(small.drop_half_extent) + 1e-9).all()
+    # compressed evenly: no edge shorter than the squeeze and the crumple allow
+    rest = np.linalg.norm(t.flat[t.edges[:, 0]] - t.flat[t.edges[:, 1]], axis=1)
+    now = np.linalg.norm(pose[t.edges[:, 0]] - pose[t.edges[:, 1]], axis=1)
+    assert (now / rest).min() > 0.5 and max_strain(t.flat, pose, t.edges) < 0.5

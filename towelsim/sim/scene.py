@@ -66,6 +66,10 @@ CONTACT_MEMORY = ("flexvert_conage", "flexvert_lambda")
 #: :attr:`PhysicsConfig.ipc_max_iterations`'s default
 IPC_MAX_ITERATIONS = 10_000
 
+#: how many times a towel whose crumpled shape fits the drop region under no yaw is crumpled
+#: again before the last shape is compressed to fit (:meth:`TowelScene.drop_pose`)
+FIT_REDRAWS = 3
+
 #: Where parked towels wait: far from the scene, one above the other.
 PARK_ORIGIN = np.array([6.0, 0.0, 4.0])
 PARK_SPACING = 0.05
@@ -548,12 +552,25 @@ class TowelScene:
         mujoco.mj_forward(self.model, self.data)
 
     def drop_pose(self, i: int) -> np.ndarray:
-        """A seeded crumpled pose for towel ``i`` just above the current pile."""
+        """A seeded crumpled pose for towel ``i`` just above the current pile.
+
+        A shape that fits the drop region under no yaw (a long towel in the basket) is
+        crumpled again, up to :data:`FIT_REDRAWS` times, and a last one that still does not
+        fit is compressed in x-y to fit, evenly: its vertices used to be clipped to the
+        region, which on fine meshes crushed the edges beyond it (to 2 % of their length on
+        1 cm cloth, where the shape overflows by up to 16 mm) and left a start shape the
+        intersection-free drop could not step (``experiments/results/convergence/``,
+        pile 5007)."""
         t = self.towels[i]
-        shape = crumple(t.flat, self.kind.thickness, self.rng, self.cfg.crumple, t.edges)
-        if self.cfg.hang is not None:
-            shape = self._hanging(shape)
-        shape = self._fit_yaw(shape)
+        for _ in range(1 + FIT_REDRAWS):
+            shape = crumple(t.flat, self.kind.thickness, self.rng, self.cfg.crumple, t.edges)
+            if self.cfg.hang is not None:
+                shape = self._hanging(shape)
+            shape, overflow = self._fit_yaw(shape)
+            if overflow <= 0.0:
+                break
+        else:
+            shape = self._squeeze(shape)
         jitter = self.rng.uniform(-1.0, 1.0, size=2) * self.layout.drop_jitter
         half = np.asarray(self.layout.drop_half_extent)
         reach = np.maximum(half - np.abs(shape[:, :2]).max(axis=0), 0.0)
@@ -589,12 +606,12 @@ class TowelScene:
         self.data.qvel[dof] = 0.0
         self._pinned = (qpos, self.data.qpos[qpos].copy(), dof)
 
-    def _fit_yaw(self, shape: np.ndarray, tries: int = 16) -> np.ndarray:
-        """Rotate by a random yaw whose footprint fits the drop region.
+    def _fit_yaw(self, shape: np.ndarray, tries: int = 16) -> tuple[np.ndarray, float]:
+        """Rotate by a random yaw whose footprint fits the drop region, centred; returns
+        the shape and by how much it overflows the region (<= 0: it fits).
 
-        Random yaws are tried first; if none fits (a long towel in the basket), the yaw
-        closest to the region's long axis is used, and any vertex still outside the region
-        (a few millimetres at most) is pushed back inside it.
+        Random yaws are tried first, then the region's axes (each with a little noise); if
+        none fits (a long towel in the basket), the one that overflows least is returned.
         """
         half = np.asarray(self.layout.drop_half_extent)
         candidates = list(self.rng.uniform(0.0, 2.0 * np.pi, size=tries))
@@ -608,11 +625,20 @@ class TowelScene:
             rotated[:, :2] -= 0.5 * (rotated[:, :2].max(axis=0) + rotated[:, :2].min(axis=0))
             overflow = float(np.max(np.abs(rotated[:, :2]).max(axis=0) - half))
             if overflow <= 0.0:
-                return rotated
+                return rotated, overflow
             if overflow < best_overflow:
                 best, best_overflow = rotated, overflow
-        best[:, :2] = np.clip(best[:, :2], -half, half)
-        return best
+        return best, best_overflow
+
+    def _squeeze(self, shape: np.ndarray) -> np.ndarray:
+        """``shape`` (centred) compressed along x and/or y, each evenly, into the drop
+        region: the in-plane strain is spread over the towel (at most the overflow over the
+        half-extent, 8 % for 1 cm cloth's largest), not put on the edges beyond the region."""
+        half = np.asarray(self.layout.drop_half_extent)
+        extent = np.abs(shape[:, :2]).max(axis=0)
+        out = shape.copy()
+        out[:, :2] *= np.minimum(1.0, half / np.maximum(extent, 1e-12))
+        return out
 
     # -- time ------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
