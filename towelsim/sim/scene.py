@@ -64,7 +64,7 @@ FROZEN_INERTIA = 1.0
 CONTACT_MEMORY = ("flexvert_conage", "flexvert_lambda")
 
 #: :attr:`PhysicsConfig.ipc_max_iterations`'s default
-IPC_MAX_ITERATIONS = 10_000
+IPC_MAX_ITERATIONS = 50_000
 
 #: how many times a towel whose crumpled shape fits the drop region under no yaw is crumpled
 #: again before the last shape is compressed to fit (:meth:`TowelScene.drop_pose`)
@@ -111,8 +111,9 @@ class PhysicsConfig:
     #: the most solver iterations one step of the intersection-free contact may take (in
     #: any island) before the drop counts as stalled (``SimulationUnstableError``, reason
     #: ``"stalled"``): MuJoCo 4.2 puts no cap on that solve, and one 1 cm pile's drop ran
-    #: into 72,057 iterations (205 s) per 5 ms step, about a day per towel. Chosen far
-    #: above what drops that finish need (BENCHMARKS.md, "Stalled drops"). It only decides
+    #: into 72,057 iterations (205 s) per 5 ms step, about a day per towel. Chosen above
+    #: every step of a drop that went on (13,224 at most seen; BENCHMARKS.md, "Stalled
+    #: drops") and below that stall. It only decides
     #: when to give up and changes no step, so it is left out of the config's ``repr`` (and
     #: of the signature saved states are checked against).
     ipc_max_iterations: int | None = dataclasses.field(default=IPC_MAX_ITERATIONS, repr=False)
