@@ -112,10 +112,10 @@ class PhysicsConfig:
     #: any island) before the drop counts as stalled (``SimulationUnstableError``, reason
     #: ``"stalled"``): MuJoCo 4.2 puts no cap on that solve, and one 1 cm pile's drop ran
     #: into 72,057 iterations (205 s) per 5 ms step, about a day per towel. Chosen above
-    #: every step of a drop that went on (13,224 at most seen; BENCHMARKS.md, "Stalled
-    #: drops") and below that stall. It only decides
-    #: when to give up and changes no step, so it is left out of the config's ``repr`` (and
-    #: of the signature saved states are checked against).
+    #: every step seen outside that stall (13,224 at most; BENCHMARKS.md, "Stalled
+    #: drops") and below it. It only decides when to give up and changes no step, so it is
+    #: left out of the config's ``repr`` (and of the signature saved states are checked
+    #: against) and of a run's identity.
     ipc_max_iterations: int | None = dataclasses.field(default=IPC_MAX_ITERATIONS, repr=False)
     #: arena memory per flex vertex (bytes); flat-stacked cloth makes ~15 contacts/vertex.
     memory_per_vertex: int = 200_000
