@@ -251,7 +251,7 @@ def pile_rows(
     try:
         pile = make_pile(cfg, checkpoint=checkpoint)
     except SimulationUnstableError as err:
-        prior = _resumed_wall_time(checkpoint)
+        prior, dropped = _saved_drop(checkpoint)
         return [
             {
                 "condition": condition.name,
@@ -263,7 +263,7 @@ def pile_rows(
                 "not_droppable": {
                     "reason": err.reason,
                     "message": str(err),
-                    "towels_dropped": _towels_dropped(checkpoint),
+                    "towels_dropped": dropped,
                 },
             }
         ]
@@ -302,28 +302,16 @@ def pile_rows(
     return rows
 
 
-def _resumed_wall_time(checkpoint) -> float:
-    """The wall time the drop saved in ``checkpoint`` had spent (0 without one)."""
-    return float(_checkpoint_info(checkpoint).get("resumed_wall_time", 0.0))
-
-
-def _towels_dropped(checkpoint) -> int | None:
-    """How many towels the drop saved in ``checkpoint`` had dropped (None: unknown)."""
+def _saved_drop(checkpoint) -> tuple[float, int | None]:
+    """What the drop saved in ``checkpoint`` had done: its wall time and how many towels it
+    had dropped (0 and None without one); the file is read once."""
     if checkpoint is None or not Path(checkpoint).exists():
-        return None
+        return 0.0, None
     import numpy as np
 
     with np.load(checkpoint) as f:
-        return len(np.atleast_1d(f["in_pile"]))
-
-
-def _checkpoint_info(checkpoint) -> dict:
-    if checkpoint is None or not Path(checkpoint).exists():
-        return {}
-    import numpy as np
-
-    with np.load(checkpoint) as f:
-        return json.loads(str(f["settle_info"]))
+        info = json.loads(str(f["settle_info"]))
+        return float(info.get("resumed_wall_time", 0.0)), len(np.atleast_1d(f["in_pile"]))
 
 
 def log_path(out: Path, name: str) -> Path:
