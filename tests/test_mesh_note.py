@@ -44,3 +44,11 @@ def test_the_converged_presets_are_what_the_committed_benchmark_says():
     else:
         assert decided["default"] in mesh.CONVERGED_PRESETS
         assert DEFAULT_PRESET == decided["default"]
+
+
+def test_a_reports_heading_carries_the_note_only_when_there_is_one(monkeypatch):
+    monkeypatch.setattr(mesh, "CONVERGED_PRESETS", frozenset())
+    assert mesh.heading_lines(mesh.mesh_record("coarse")) == [mesh.mesh_note("coarse"), ""]
+    assert mesh.heading_lines(None) == []  # a report written before the record
+    monkeypatch.setattr(mesh, "CONVERGED_PRESETS", frozenset({"coarse"}))
+    assert mesh.heading_lines(mesh.mesh_record("coarse")) == []

@@ -544,10 +544,12 @@ def _depth_counts(rows, name, depth) -> dict:
 
 
 def markdown(s: dict) -> str:
+    from towelsim.reporting.mesh import heading_lines
+
     lines = [
         f"# Graspability: {s['frames']} frames from {s['piles']} piles",
         "",
-        *([s["mesh"]["note"], ""] if (s.get("mesh") or {}).get("note") else []),
+        *heading_lines(s.get("mesh")),
         "Label at the pick's depth (hit: one towel between the pads; double: several; "
         "miss: none or no grasp). Rates with Wilson 95 % intervals.",
         "",

@@ -402,12 +402,11 @@ def _write(args, summaries, records, table, preset: str, training: dict | None) 
         doc["curves"] = curves
         baselines = {k: v for k, v in policies.items() if k not in curves}
         rl_ppo.curve_figure(curves, baselines, args.out / "curve.png")
-    from towelsim.reporting.mesh import mesh_record
+    from towelsim.reporting.mesh import heading_lines, mesh_record
 
     doc["mesh"] = mesh_record(preset)
-    note = doc["mesh"]["note"]
     (args.out / "results.json").write_text(json.dumps(doc, indent=1) + "\n")
-    (args.out / "results.md").write_text((f"{note}\n\n" if note else "") + table + "\n")
+    (args.out / "results.md").write_text("\n".join([*heading_lines(doc["mesh"]), table]) + "\n")
     with gzip.open(args.out / "tries.jsonl.gz", "wt") as f:
         for name, rows in records.items():
             for r in rows:

@@ -224,12 +224,12 @@ def comparison(cfg, results) -> dict:
 
 
 def markdown(data: dict) -> str:
+    from towelsim.reporting.mesh import heading_lines
     from towelsim.reporting.tally import replans_text, warnings_text
 
     cfg, run = data["config"], data["run"]
     lines = [f"# Planner comparison: {', '.join(cfg['planners'])}", ""]
-    note = (data.get("mesh") or {}).get("note")
-    lines += [note, ""] if note else []
+    lines += heading_lines(data.get("mesh"))
     if run.get("report_only"):
         lines += [f"**{run.get('report_label', 'partial report')}:** {run['report_only']}.", ""]
     lines += [

@@ -69,6 +69,13 @@ def mesh_record(physics: str | None) -> dict:
     return {"mesh": mesh_text(physics), "converged": converged(physics), "note": mesh_note(physics)}
 
 
+def heading_lines(record: dict | None) -> list[str]:
+    """The Markdown lines a report puts under its title for :func:`mesh_record` ``record``:
+    the note and a blank line, or none (converged, or a report from before the record)."""
+    note = (record or {}).get("note")
+    return [note, ""] if note else []
+
+
 def console_line(record: dict | None) -> str | None:
     """What the end of a run prints for :func:`mesh_record` ``record`` (None: converged)."""
     if not record or not record.get("note"):

@@ -116,10 +116,9 @@ def table_markdown(number: int, results: list[ExperimentResult], paper, notes: l
     spec = results[0].spec if results else None
     lines = [f"# Table {number}: {setting_text(spec, paper)}", ""]
     if spec is not None:
-        from towelsim.reporting.mesh import mesh_note
+        from towelsim.reporting.mesh import heading_lines, mesh_record
 
-        note = mesh_note(spec.physics)
-        lines += [note, ""] if note else []
+        lines += heading_lines(mesh_record(spec.physics))
         lines += [_protocol_line(spec), ""]
     header = (
         "| Experiment No. | GN = 0 | GN = 1 | GN = 2 | GN = 0,1,2 | success_rate [95% CI] "

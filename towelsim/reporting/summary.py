@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from towelsim.reporting import report
-from towelsim.reporting.mesh import console_line, mesh_record
+from towelsim.reporting.mesh import console_line, heading_lines, mesh_record
 from towelsim.reporting.stats import Interval, unpaired_difference, wilson
 from towelsim.reporting.tally import (
     failure_counts,
@@ -150,8 +150,7 @@ def _back(d: dict) -> Interval:
 def summary_markdown(data: dict) -> str:
     """The summary as Markdown."""
     lines = ["# towelsim reproduction of Wang et al. (Sensors 2019), Tables 1–6", ""]
-    note = (data.get("mesh") or {}).get("note")
-    lines += [note, ""] if note else []
+    lines += heading_lines(data.get("mesh"))
     lines += _run_lines(data["run"]) + [""]
     lines += ["## Success rates (GN = 1), Wilson 95 % intervals", ""]
     lines += [
