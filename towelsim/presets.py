@@ -13,6 +13,9 @@
   cloth's outcomes are from a converged mesh's: until it has, their numbers are the mesh's.
 * ``multires`` is ``coarse`` with the cloth near each grasp re-meshed to grasp scale
   (``towelsim.sim.multires``), for study until ``towelsim bench convergence`` rules on it.
+* The mesh presets (:data:`MESH_PRESETS`: ``uniform_15mm``, ``multires_50_10_top15``, ...)
+  are ``fast`` on the cloth meshes that benchmark compares, one per condition and named as
+  it, so that every command can run its reference and the default it chooses.
 
 A preset is plain data. Build a scene and a picker from it with :meth:`Preset.scene_config`
 and :meth:`Preset.pick_config`, so every command (``pick``, ``reproduce``, the Gymnasium
@@ -108,7 +111,53 @@ MULTIRES = dataclasses.replace(
         "that benchmark has ruled it is for study, not the default"
     ),
 )
-PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE, MULTIRES)}
+
+
+def mesh_preset(pile_mm: int, grasp_mm: int | None = None, top_mm: int | None = None) -> Preset:
+    """``fast``'s physics on another towel mesh: the pile dropped on a ``pile_mm`` mm mesh,
+    its top towel on ``top_mm`` (``None``: the same), and the cloth near each grasp
+    re-meshed to ``grasp_mm`` (``None``: not re-meshed, a uniform mesh). Named as the
+    convergence benchmark's condition it is: ``uniform_15mm``, ``multires_50_10_top15``."""
+    refine = None if grasp_mm is None else RefineConfig(spacing=grasp_mm / 1000)
+    top = None if top_mm is None else TopLayer(towels=1, spacing=top_mm / 1000)
+    if refine is None:
+        name = f"uniform_{pile_mm}mm"
+        text = f"fast on a uniform {pile_mm / 10:g} cm towel mesh, dropped and picked"
+    else:
+        name = f"multires_{pile_mm}_{grasp_mm}" + ("" if top is None else f"_top{top_mm}")
+        text = (
+            f"fast dropped on a {pile_mm / 10:g} cm towel mesh"
+            + ("" if top is None else f", its top towel on a {top_mm / 10:g} cm mesh")
+            + f"; the cloth near each grasp re-meshed to {grasp_mm / 10:g} cm (radius "
+            f"{refine.radius * 100:g} cm) from the approach to the end of the lift"
+        )
+    return dataclasses.replace(
+        FAST,
+        name=name,
+        mesh_spacing=pile_mm / 1000,
+        top_layer=top,
+        pick=dataclasses.replace(FAST.pick, refine=refine),
+        description=text + " (a condition of `towelsim bench convergence`)",
+    )
+
+
+#: the cloth meshes ``towelsim bench convergence`` compares, each a preset of its
+#: condition's name, so that any command runs the benchmark's reference or the cloth it
+#: names the default (``uniform_30mm`` is ``fast``'s cloth, ``uniform_50mm`` ``coarse``'s,
+#: ``multires_50_10`` ``multires``'s, under their own names)
+MESH_PRESETS: tuple[Preset, ...] = (
+    mesh_preset(50),
+    mesh_preset(30),
+    mesh_preset(20),
+    mesh_preset(15),
+    mesh_preset(10),
+    mesh_preset(50, 10),
+    mesh_preset(30, 10),
+    mesh_preset(50, 15),
+    mesh_preset(50, 10, top_mm=15),
+)
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE, MULTIRES, *MESH_PRESETS)}
 
 #: the preset commands use unless told otherwise: ``fast``, whose GN agreement with the
 #: reference was measured (BENCHMARKS.md, physics throughput)

@@ -36,7 +36,10 @@ with Wilson intervals, and the median try's wall time.
   the caught share, both planners pooled per pile, includes 0: an aggregate that agrees can
   hide kinds that move in opposite directions.
 * **Default**: the cheapest condition with at least 60 tries that agrees with the
-  reference; a try's cost is its wall time and its share of its pile's (:func:`try_costs`).
+  reference; a try's cost is its wall time and its share of its pile's (:func:`try_costs`),
+  timed in one run when ``--cost`` has timed on the same piles every candidate that could be
+  the cheapest (:mod:`~towelsim.experiments.bench.convergence_cost`: the campaign's wall
+  times were made under other loads in other sessions), else the campaign's.
 
 Run it with ``--conditions`` naming what to run (several processes may run different
 conditions into the same ``--out`` at once: each condition has its own log,
@@ -62,6 +65,8 @@ import json
 import statistics
 import time
 from pathlib import Path
+
+from towelsim.experiments.bench import convergence_cost
 
 from towelsim.sim.multires import RefineConfig
 from towelsim.sim.scene import TopLayer
@@ -92,81 +97,64 @@ MIN_TRIES = 60
 SPOT_CHECK = "the spot check: a uniform 1 cm mesh, 30 piles (60 tries; 10 piles as first planned)"
 #: the spot check's piles as first planned (its verdict on them is reported)
 SPOT_CHECK_FIRST = 10
-#: the physics preset every condition runs (its mesh replaced by the condition's)
-PHYSICS = "fast"
 
 
 @dataclasses.dataclass(frozen=True)
 class Condition:
-    """How the cloth is meshed: when the pile is dropped (``pile_spacing``) and where the
-    gripper closes (``grasp_spacing``: the same for a uniform mesh, the fine patch's for
-    multi-resolution cloth, ``refine``)."""
+    """A cloth mesh the benchmark tries: the mesh preset of the same name
+    (``towelsim.presets.MESH_PRESETS``: ``fast``'s physics on that mesh), and how many
+    piles it gets. Its pile is dropped at ``pile_spacing``; the gripper closes on cloth at
+    ``grasp_spacing`` (the same for a uniform mesh, the fine patch's for multi-resolution
+    cloth, ``refine``)."""
 
     name: str
-    pile_spacing: float
-    grasp_spacing: float
     piles: int = MIN_TRIES // len(PLANNERS)
-    description: str = ""
-    refine: RefineConfig | None = None
-    top_layer: TopLayer | None = None
+    what: str = ""
+
+    def preset(self):
+        """The condition's physics preset (``towelsim.presets``, of its name)."""
+        from towelsim.presets import get_preset
+
+        return get_preset(self.name)
+
+    @property
+    def description(self) -> str:
+        return self.what or self.preset().description
+
+    @property
+    def pile_spacing(self) -> float:
+        return self.preset().mesh_spacing
+
+    @property
+    def refine(self) -> RefineConfig | None:
+        return self.preset().pick.refine
+
+    @property
+    def top_layer(self) -> TopLayer | None:
+        return self.preset().top_layer
+
+    @property
+    def grasp_spacing(self) -> float:
+        return self.pile_spacing if self.refine is None else self.refine.spacing
 
     @property
     def uniform(self) -> bool:
         return self.refine is None
 
-    def preset(self):
-        """The physics preset of the condition: :data:`PHYSICS` on its mesh, refined."""
-        from towelsim.presets import get_preset
 
-        base = get_preset(PHYSICS)
-        pick = dataclasses.replace(base.pick, refine=self.refine)
-        return dataclasses.replace(
-            base,
-            name=self.name,
-            mesh_spacing=self.pile_spacing,
-            pick=pick,
-            top_layer=self.top_layer,
-        )
-
-
-def _uniform(mm: int, piles: int = MIN_TRIES // len(PLANNERS), what: str = "") -> Condition:
-    s = mm / 1000
-    text = what or f"dropped and picked on a uniform {mm / 10:g} cm mesh"
-    return Condition(f"uniform_{mm}mm", s, s, piles, text)
-
-
-def _multires(pile_mm: int, grasp_mm: int, top_mm: int | None = None) -> Condition:
-    refine = RefineConfig(spacing=grasp_mm / 1000)
-    top = None if top_mm is None else TopLayer(towels=1, spacing=top_mm / 1000)
-    text = (
-        f"dropped on a {pile_mm / 10:g} cm mesh"
-        + ("" if top is None else f", its top towel on a {top_mm / 10:g} cm mesh")
-        + f"; the cloth near each grasp re-meshed to {grasp_mm / 10:g} cm (radius "
-        f"{refine.radius * 100:g} cm) from the approach to the end of the lift"
-    )
-    return Condition(
-        f"multires_{pile_mm}_{grasp_mm}" + ("" if top is None else f"_top{top_mm}"),
-        pile_mm / 1000,
-        grasp_mm / 1000,
-        description=text,
-        refine=refine,
-        top_layer=top,
-    )
-
-
-#: every condition by name
+#: every condition by name (each a mesh preset of ``towelsim.presets``)
 CONDITIONS: dict[str, Condition] = {
     c.name: c
     for c in (
-        _uniform(50),
-        _uniform(30),
-        _uniform(20),
-        _uniform(15),
-        _uniform(10, what=SPOT_CHECK),
-        _multires(50, 10),
-        _multires(30, 10),
-        _multires(50, 15),
-        _multires(50, 10, top_mm=15),
+        Condition("uniform_50mm"),
+        Condition("uniform_30mm"),
+        Condition("uniform_20mm"),
+        Condition("uniform_15mm"),
+        Condition("uniform_10mm", what=SPOT_CHECK),
+        Condition("multires_50_10"),
+        Condition("multires_30_10"),
+        Condition("multires_50_15"),
+        Condition("multires_50_10_top15"),
     )
 }
 
@@ -209,6 +197,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=10,
         help="tries on the 20-towel pile (three were too few: their median was once an "
         "unreachable try's 2 s)",
+    )
+    parser.add_argument(
+        "--cost",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help="time these conditions again in one process, on the same piles pile by pile in "
+        "turn (DIR/cost/), so that the default is the cheapest by costs that compare",
+    )
+    parser.add_argument(
+        "--cost-piles",
+        type=int,
+        default=convergence_cost.COST_PILES,
+        help="piles of the set --cost times (default: %(default)s, one of each kind)",
     )
     parser.add_argument(
         "--shard",
@@ -581,8 +583,14 @@ def planned_tries(name: str) -> int:
     return c.piles * len(PLANNERS) if c else MIN_TRIES
 
 
-def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict]:
-    """(reference, default, the agreements behind the choice); see the module docstring.
+def choose(
+    by_name: dict[str, list[dict]], timed: dict | None = None
+) -> tuple[str | None, str | None, dict, dict | None]:
+    """(reference, default, the agreements behind the choice, the costs the default was
+    chosen by); see the module docstring. The costs are those of the timing run ``timed``
+    (:func:`convergence_cost.one_run`) if it has every condition that agrees with the
+    reference and could be the cheapest (:func:`convergence_cost.costs`), else the
+    campaign's.
 
     Only the finest pair of uniform meshes decides the reference: the finest uniform
     condition defined (the spot check) must have all its tries and the next coarser one at
@@ -602,7 +610,7 @@ def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict
     decisive = checks.get(f"{candidate} vs {spot}")
     if decisive is not None and decisive["agrees"]:
         reference = candidate
-    default = None
+    default, basis = None, None
     if reference is not None:
         agreeing = []
         for name, rows in by_name.items():
@@ -611,9 +619,14 @@ def choose(by_name: dict[str, list[dict]]) -> tuple[str | None, str | None, dict
             check = agreement(by_name[reference], rows) if name != reference else {"agrees": True}
             checks.setdefault(f"{name} vs {reference}", check)
             if check["agrees"]:
-                agreeing.append((statistics.median(try_costs(rows)), name))
-        default = min(agreeing)[1] if agreeing else None
-    return reference, default, checks
+                agreeing.append(name)
+        campaign = {n: round(statistics.median(try_costs(by_name[n])), 2) for n in agreeing}
+        one_run = convergence_cost.costs(timed, campaign)
+        cost = one_run or campaign
+        if cost:
+            default = min(cost, key=lambda n: (cost[n], n))
+            basis = {"source": "one run" if one_run else "campaign", "costs": cost}
+    return reference, default, checks, basis
 
 
 def summary(out: Path, protocol_run: str | None = None) -> dict:
@@ -622,7 +635,8 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
     by_name: dict[str, list[dict]] = {}
     for r in rows:
         by_name.setdefault(r["condition"], []).append(r)
-    reference, default, checks = choose(by_name)
+    timed = convergence_cost.one_run(out, rows)
+    reference, default, checks, basis = choose(by_name, timed)
     conditions = {n: condition_stats(by_name[n]) for n in sorted(by_name, key=_order)}
     skipped = not_droppable(out)
     for n, stats in conditions.items():
@@ -645,6 +659,8 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         }
     import mujoco
 
+    from towelsim import presets
+
     return {
         "reference": reference,
         "default": default,
@@ -652,12 +668,16 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "conditions": conditions,
         "pile20": pile20,
         "agreements": checks,
+        "default_chosen_by": basis,
+        "cost_in_one_run": timed,
         "spot_check_first": spot_check_first(by_name),
         "provisional": provisional(by_name),
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
             "with the finer spot check (none while either is unfinished); default: the "
-            "cheapest condition (median cost of a try, its share of its pile's drop included) "
+            "cheapest condition (median cost of a try, its share of its pile's drop included; "
+            "timed in one run, --cost, when that run has every candidate that could be the "
+            "cheapest, else the campaign's) "
             "with >= "
             f"{MIN_TRIES} tries that agrees with the reference; agrees: for both planners, the "
             f"caught and GN = 1 shares differ by at most {100 * MAX_DIFFERENCE:.0f} points and "
@@ -666,7 +686,7 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
             "planners, paired by pile) includes 0"
         ),
         "mujoco": mujoco.__version__,
-        "physics": PHYSICS,
+        "physics": presets.FAST.name,  # every mesh preset's physics
         "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
 
@@ -829,6 +849,11 @@ def markdown(s: dict) -> str:
         "",
         f"Rule: {s['rule']}.",
     ]
+    basis = s.get("default_chosen_by")
+    if basis:
+        costs = ", ".join(f"`{n}` {c} s" for n, c in sorted(basis["costs"].items()))
+        lines.append(f"\nThe default was chosen by the {basis['source']}'s costs: {costs}.")
+    lines += convergence_cost.markdown(s.get("cost_in_one_run"))
     if s.get("pile20"):
         p = s["pile20"]
         lines.append(
@@ -941,11 +966,13 @@ def run(args: argparse.Namespace) -> int:
     from towelsim.commands import STOPPED, deadline
     from towelsim.errors import ConfigError
 
-    unknown = [n for n in [*args.conditions, args.pile20] if n and n not in CONDITIONS]
+    unknown = [n for n in [*args.conditions, *args.cost, args.pile20] if n and n not in CONDITIONS]
     if unknown:
         raise ConfigError(f"unknown conditions {unknown}; choose from {sorted(CONDITIONS)}")
     if args.piles is not None and args.piles < 1:
         raise ConfigError(f"--piles must be at least 1, got {args.piles}")
+    if args.cost_piles < 1:
+        raise ConfigError(f"--cost-piles must be at least 1, got {args.cost_piles}")
     if args.pile20_tries < 1:
         raise ConfigError(f"--pile20-tries must be at least 1, got {args.pile20_tries}")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -960,6 +987,8 @@ def run(args: argparse.Namespace) -> int:
             finished &= run_condition(args.out, c, args.piles or c.piles, stop_at, args.shard)
             if not finished:
                 break
+        if finished and args.cost:
+            finished = convergence_cost.run_cost(args.out, args.cost, args.cost_piles, stop_at)
         if finished and args.pile20:
             run_pile20(args.out, CONDITIONS[args.pile20], args.pile20_tries)
     s = write_report(args.out, protocol, args.json)

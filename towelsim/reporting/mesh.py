@@ -54,7 +54,8 @@ def mesh_note(physics: str | None) -> str | None:
     which = (
         f"converged: {', '.join(f'`{n}`' for n in sorted(CONVERGED_PRESETS))}"
         if CONVERGED_PRESETS
-        else "no towel mesh is converged yet: the outcome still moves between 2 and 1.5 cm"
+        else "no towel mesh is converged yet: there is no reference while the 1 cm spot check "
+        "is unfinished"
     )
     return (
         f"**Mesh-dependent, not a result:** these tries ran on {mesh_text(physics)}, which "
