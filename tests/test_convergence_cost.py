@@ -102,3 +102,23 @@ def test_bad_cost_arguments_are_refused_before_anything_runs(tmp_path):
         bc.run(parser.parse_args(["--cost", "uniform_7mm", "--out", str(tmp_path)]))
     with pytest.raises(ConfigError, match="cost-piles"):
         bc.run(parser.parse_args(["--cost", "uniform_20mm", "--cost-piles", "0"]))
+
+
+def test_a_condition_with_a_finer_top_towel_alone_is_never_the_default(tmp_path):
+    """It is measured on first tries; the protocols pick a pile on, and from the second
+    try its top is coarse cloth."""
+    _write(
+        tmp_path,
+        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
+        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2),
+        _rows("multires_50_10_top15", CONVERGED, 30, 5, seed=2),  # agrees, and cheapest
+    )
+    assert not bc.CONDITIONS["multires_50_10_top15"].whole_pile
+    assert bc.CONDITIONS["multires_50_10"].whole_pile and bc.CONDITIONS["uniform_20mm"].whole_pile
+    s = bc.summary(tmp_path)
+    assert s["reference"] == "uniform_15mm" and s["default"] == "uniform_15mm"
+    assert s["default_chosen_by"]["first_tries_only"] == ["multires_50_10_top15"]
+    assert "multires_50_10_top15" not in s["default_chosen_by"]["costs"]
+    bc.write_report(tmp_path, None, None)
+    text = (tmp_path / "summary.md").read_text()
+    assert "`multires_50_10_top15` agree with the reference on a pile's first try" in text

@@ -39,7 +39,10 @@ with Wilson intervals, and the median try's wall time.
   reference; a try's cost is its wall time and its share of its pile's (:func:`try_costs`),
   timed in one run when ``--cost`` has timed on the same piles every candidate that could be
   the cheapest (:mod:`~towelsim.experiments.bench.convergence_cost`: the campaign's wall
-  times were made under other loads in other sessions), else the campaign's.
+  times were made under other loads in other sessions), else the campaign's. A condition
+  whose top towel alone is meshed finer is not a candidate (:attr:`Condition.whole_pile`:
+  it is measured on first tries, and the protocols pick a pile on until every towel has
+  been on top).
 
 Run it with ``--conditions`` naming what to run (several processes may run different
 conditions into the same ``--out`` at once: each condition has its own log,
@@ -140,6 +143,16 @@ class Condition:
     @property
     def uniform(self) -> bool:
         return self.refine is None
+
+    @property
+    def whole_pile(self) -> bool:
+        """Whether every towel of a pile is meshed alike, whatever its place. A condition
+        whose top towel is meshed apart (``top_layer``) is measured here on a pile's first
+        try only: the paper's protocols pick a pile until it is empty (Tables 1-4) or for
+        20 tries (Tables 5-6, ``compare``), so every towel comes to the top in turn, and
+        from the second try on its top is coarse cloth. Such a condition answers whether
+        the planner must see grasp-scale wrinkles; it cannot be the default."""
+        return self.top_layer is None
 
 
 #: every condition by name (each a mesh preset of ``towelsim.presets``)
@@ -612,20 +625,26 @@ def choose(
         reference = candidate
     default, basis = None, None
     if reference is not None:
-        agreeing = []
+        agreeing, first_tries_only = [], []
         for name, rows in by_name.items():
             if len(rows) < MIN_TRIES:
                 continue
             check = agreement(by_name[reference], rows) if name != reference else {"agrees": True}
             checks.setdefault(f"{name} vs {reference}", check)
             if check["agrees"]:
-                agreeing.append(name)
+                c = CONDITIONS.get(name)
+                (agreeing if c is None or c.whole_pile else first_tries_only).append(name)
         campaign = {n: round(statistics.median(try_costs(by_name[n])), 2) for n in agreeing}
         one_run = convergence_cost.costs(timed, campaign)
         cost = one_run or campaign
         if cost:
             default = min(cost, key=lambda n: (cost[n], n))
-            basis = {"source": "one run" if one_run else "campaign", "costs": cost}
+        if cost or first_tries_only:
+            basis = {
+                "source": "one run" if one_run else "campaign",
+                "costs": cost,
+                "first_tries_only": sorted(first_tries_only),
+            }
     return reference, default, checks, basis
 
 
@@ -678,9 +697,10 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
             "cheapest condition (median cost of a try, its share of its pile's drop included; "
             "timed in one run, --cost, when that run has every candidate that could be the "
             "cheapest, else the campaign's) "
-            "with >= "
-            f"{MIN_TRIES} tries that agrees with the reference; agrees: for both planners, the "
-            f"caught and GN = 1 shares differ by at most {100 * MAX_DIFFERENCE:.0f} points and "
+            f"with >= {MIN_TRIES} tries that meshes every towel of a pile alike (a finer top "
+            "towel is measured on first tries only) and agrees with the reference; agrees: "
+            "for both planners, the caught and GN = 1 shares differ by at most "
+            f"{100 * MAX_DIFFERENCE:.0f} points and "
             "the 95 % interval of the difference (paired by pile) includes 0, and for each "
             "towel kind and scene the interval of the difference in the caught share (both "
             "planners, paired by pile) includes 0"
@@ -825,6 +845,9 @@ def markdown(s: dict) -> str:
                 for share in ("caught", "gn1")
                 if not check[p][share]["agrees"]
             ]
+            c = CONDITIONS.get(name)
+            if check["agrees"] and c is not None and not c.whole_pile:
+                verdict += " (on first tries: its top towel alone is fine, so not a default)"
             lines.append(f"* `{name}`: {verdict}" + (f" (off: {', '.join(off)})" if off else ""))
     widths = [
         (check[p][share]["difference"]["high"] - check[p][share]["difference"]["low"]) / 2
@@ -850,9 +873,16 @@ def markdown(s: dict) -> str:
         f"Rule: {s['rule']}.",
     ]
     basis = s.get("default_chosen_by")
-    if basis:
+    if basis and basis["costs"]:
         costs = ", ".join(f"`{n}` {c} s" for n, c in sorted(basis["costs"].items()))
         lines.append(f"\nThe default was chosen by the {basis['source']}'s costs: {costs}.")
+    if basis and basis["first_tries_only"]:
+        names = ", ".join(f"`{n}`" for n in basis["first_tries_only"])
+        lines.append(
+            f"\n{names} agree with the reference on a pile's first try, but only the top "
+            "towel is meshed finer there: from a pile's second try on (every protocol picks "
+            "a pile on) the top is coarse cloth, so it is not a candidate for the default."
+        )
     lines += convergence_cost.markdown(s.get("cost_in_one_run"))
     if s.get("pile20"):
         p = s["pile20"]
