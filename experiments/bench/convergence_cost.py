@@ -12,8 +12,9 @@ campaign). When it covers every condition that agrees with the reference and cou
 cheapest (:func:`costs`), the default is the cheapest by these costs; otherwise by the
 campaign's.
 
-The same piles and tries run again, so their outcomes must be the campaign's, bit for bit:
-the report counts how many are (:func:`one_run`), a check of determinism for free.
+The same piles and tries run again, deterministically, so their outcomes must be the
+campaign's: the report counts how many are (:func:`one_run`), a check of determinism and of
+the code's not having changed the physics since.
 """
 
 from __future__ import annotations
