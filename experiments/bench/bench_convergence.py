@@ -51,8 +51,9 @@ done, and a pile's drop is saved after each towel (``DIR/piles/``, deleted once 
 logged), so a run killed mid-drop resumes from its last towel, bit for bit;
 ``--stop-after`` ends the run before a pile that would start after the limit (exit status
 3; the same command resumes). ``--pile20 CONDITION`` also times tries on a 20-towel
-basket pile. Every run ends by writing ``DIR/convergence.json`` (:func:`summary`),
-``DIR/summary.md`` and ``DIR/convergence.png`` from all the logs in DIR; ``--report`` only
+basket pile, resumable too (:mod:`~towelsim.experiments.bench.convergence_pile20`). Every
+run ends by writing ``DIR/convergence.json`` (:func:`summary`), ``DIR/summary.md`` and
+``DIR/convergence.png`` from all the logs in DIR; ``--report`` only
 writes them. Nothing in it is tuned to the paper's success rates: the conditions are mesh
 spacings, and the choice of reference and default is made by the rule above.
 
@@ -69,7 +70,7 @@ import statistics
 import time
 from pathlib import Path
 
-from towelsim.experiments.bench import convergence_cost
+from towelsim.experiments.bench import convergence_cost, convergence_pile20
 
 from towelsim.sim.multires import RefineConfig
 from towelsim.sim.scene import TopLayer
@@ -419,35 +420,6 @@ def run_condition(
     return True
 
 
-def run_pile20(out: Path, condition: Condition, tries: int) -> None:
-    """Time ``tries`` tries (the convex-wrinkle planner) on one 20-towel basket pile."""
-    from towelsim.experiments.bench.bench_agreement import paired_try
-
-    path = out / "pile20.json"
-    if path.exists():
-        return
-    preset = condition.preset()
-    cfg = preset.scene_config(scene="basket", towel="towel", num_towels=20, seed=SEED0, robot=True)
-    t0 = time.perf_counter()
-    pile = make_pile(cfg)
-    pile_s = time.perf_counter() - t0
-    rows = []
-    for k in range(tries):
-        r = paired_try(pile, preset, "convex_wrinkle", SEED0, k)
-        rows.append(
-            {
-                "gn": r.gn,
-                "failure": r.failure,
-                "caught": bool(r.captured),
-                "wall_s": r.wall_s,
-                "sim_s": r.sim_time_s,
-            }
-        )
-        print(f"pile20 {condition.name} try {k}: GN {r.gn} [{r.wall_s:.0f} s]", flush=True)
-    record = {"condition": condition.name, "pile_s": round(pile_s, 1), "tries": rows}
-    path.write_text(json.dumps(record, indent=2) + "\n")
-
-
 # -- the report --------------------------------------------------------------------------------
 def condition_stats(rows: list[dict]) -> dict:
     """Counts of one condition's rows (the JSON's per-condition entry, intervals added)."""
@@ -666,16 +638,7 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         stats["not_droppable"] = [
             {"seed": r["seed"], **r["not_droppable"]} for r in skipped if r["condition"] == n
         ]
-    pile20 = None
-    if (out / "pile20.json").exists():
-        p = json.loads((out / "pile20.json").read_text())
-        walls = [t["wall_s"] for t in p["tries"]]
-        pile20 = {
-            "condition": p["condition"],
-            "tries": len(walls),
-            "try_s_median": round(statistics.median(walls), 1) if walls else None,
-            "pile_s": p["pile_s"],
-        }
+    timings = convergence_pile20.read_pile20(out)
     import mujoco
 
     from towelsim import presets
@@ -685,7 +648,8 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "default": default,
         "protocol_run": protocol_run,
         "conditions": conditions,
-        "pile20": pile20,
+        "pile20": convergence_pile20.pick(timings, default),
+        "pile20_all": timings,
         "agreements": checks,
         "default_chosen_by": basis,
         "cost_in_one_run": timed,
@@ -884,12 +848,7 @@ def markdown(s: dict) -> str:
             "a pile on) the top is coarse cloth, so it is not a candidate for the default."
         )
     lines += convergence_cost.markdown(s.get("cost_in_one_run"))
-    if s.get("pile20"):
-        p = s["pile20"]
-        lines.append(
-            f"\n20-towel basket pile under `{p['condition']}`: median try {p['try_s_median']} s "
-            f"over {p['tries']} tries (the pile took {p['pile_s']} s to drop and settle)."
-        )
+    lines += convergence_pile20.markdown(s.get("pile20_all") or {})
     return "\n".join(lines) + "\n"
 
 
@@ -1020,7 +979,9 @@ def run(args: argparse.Namespace) -> int:
         if finished and args.cost:
             finished = convergence_cost.run_cost(args.out, args.cost, args.cost_piles, stop_at)
         if finished and args.pile20:
-            run_pile20(args.out, CONDITIONS[args.pile20], args.pile20_tries)
+            finished = convergence_pile20.run_pile20(
+                args.out, CONDITIONS[args.pile20], args.pile20_tries, stop_at
+            )
     s = write_report(args.out, protocol, args.json)
     print(markdown(s))
     return 0 if finished else STOPPED
