@@ -224,15 +224,19 @@ def test_shards_split_the_piles_between_processes(tmp_path, monkeypatch):
             bc.parse_shard(bad)
 
 
-def test_unknown_conditions_are_refused_before_anything_runs(tmp_path):
+def refused(argv: list[str], match: str) -> None:
+    """``bench convergence argv`` raises a ConfigError matching ``match``."""
     from towelsim.errors import ConfigError
 
     parser = __import__("argparse").ArgumentParser()
     bc.add_arguments(parser)
-    with pytest.raises(ConfigError, match="unknown conditions"):
-        bc.run(parser.parse_args(["--conditions", "uniform_7mm", "--out", str(tmp_path)]))
-    with pytest.raises(ConfigError, match="pile20-tries"):
-        bc.run(parser.parse_args(["--pile20-tries", "0", "--out", str(tmp_path)]))
+    with pytest.raises(ConfigError, match=match):
+        bc.run(parser.parse_args(argv))
+
+
+def test_unknown_conditions_are_refused_before_anything_runs(tmp_path):
+    refused(["--conditions", "uniform_7mm", "--out", str(tmp_path)], "unknown conditions")
+    refused(["--pile20-tries", "0", "--out", str(tmp_path)], "pile20-tries")
 
 
 def test_coarse_meshes_that_agree_name_no_reference_while_finer_ones_are_unfinished(tmp_path):

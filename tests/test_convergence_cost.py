@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import json
 
-import pytest
-from test_bench_convergence import CONVERGED, _rows, _write
+from test_bench_convergence import CONVERGED, _rows, _write, refused
 from towelsim.experiments.bench import bench_convergence as bc
 from towelsim.experiments.bench import convergence_cost as cc
 
@@ -94,14 +93,8 @@ def test_the_timing_run_goes_pile_by_pile_in_turn_and_resumes(tmp_path, monkeypa
 
 
 def test_bad_cost_arguments_are_refused_before_anything_runs(tmp_path):
-    from towelsim.errors import ConfigError
-
-    parser = __import__("argparse").ArgumentParser()
-    bc.add_arguments(parser)
-    with pytest.raises(ConfigError, match="unknown conditions"):
-        bc.run(parser.parse_args(["--cost", "uniform_7mm", "--out", str(tmp_path)]))
-    with pytest.raises(ConfigError, match="cost-piles"):
-        bc.run(parser.parse_args(["--cost", "uniform_20mm", "--cost-piles", "0"]))
+    refused(["--cost", "uniform_7mm", "--out", str(tmp_path)], "unknown conditions")
+    refused(["--cost", "uniform_20mm", "--cost-piles", "0", "--out", str(tmp_path)], "cost-piles")
 
 
 def test_a_condition_with_a_finer_top_towel_alone_is_never_the_default(tmp_path):
