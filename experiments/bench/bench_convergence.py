@@ -28,7 +28,10 @@ with Wilson intervals, and the median try's wall time.
   issue's question: must the planner's view show grasp-scale wrinkles?).
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
   agrees with the spot check (the 1.5 cm with the 1 cm); none while either is unfinished,
-  and none if they disagree (a finer mesh is needed). Coarser pairs are reported too.
+  and none if they disagree (a finer mesh is needed). An unfinished spot check with at
+  least 20 tries decides too, once its verdict is *settled*: the same whatever its
+  remaining piles give (:mod:`~towelsim.experiments.bench.convergence_settled`). Coarser
+  pairs are reported too.
   *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
   share each differ from the other condition's by at most 12 points, with the 95 % interval
   of the difference (paired by pile over the piles both ran) including 0; and for each towel
@@ -70,7 +73,7 @@ import statistics
 import time
 from pathlib import Path
 
-from towelsim.experiments.bench import convergence_cost, convergence_pile20
+from towelsim.experiments.bench import convergence_cost, convergence_pile20, convergence_settled
 
 from towelsim.sim.multires import RefineConfig
 from towelsim.sim.scene import TopLayer
@@ -502,54 +505,70 @@ def try_costs(rows: list[dict]) -> list[float]:
 def agreement(rows_a: list[dict], rows_b: list[dict]) -> dict:
     """Does condition B agree with condition A? Per planner and share (caught, GN = 1):
     B minus A, paired by pile over the piles both ran, and whether it agrees (at most
-    :data:`MAX_DIFFERENCE`, and its 95 % interval includes 0)."""
-    from towelsim.reporting.stats import paired_difference
-
+    :data:`MAX_DIFFERENCE`, and its 95 % interval includes 0, :func:`share_check`); and per
+    towel kind and scene, the caught share (:func:`kind_check`)."""
     out, every = {}, True
-    seeds = sorted({r["seed"] for r in rows_a} & {r["seed"] for r in rows_b})
     for p in PLANNERS:
-        a = {r["seed"]: r for r in rows_a if r["planner"] == p}
-        b = {r["seed"]: r for r in rows_b if r["planner"] == p}
-        both = [s for s in seeds if s in a and s in b]
-        out[p] = {}
-        for share, hit in (("caught", lambda r: r["caught"]), ("gn1", lambda r: r["gn"] == 1)):
-            ones = [1] * len(both)
-            d = paired_difference(
-                [int(hit(a[s])) for s in both], ones, [int(hit(b[s])) for s in both], ones
-            )
-            ok = bool(
-                both
-                and abs(d.estimate) <= MAX_DIFFERENCE
-                and not d.excludes_zero()
-                and d.low == d.low  # an interval (two piles at least)
-            )
-            out[p][share] = {"difference": d.to_dict(), "agrees": ok}
-            every &= ok
-        out[p]["piles"] = len(both)
-    # the kinds of pile the paper's tables are made of: an aggregate that agrees can hide a
-    # towel kind or scene that does not; per kind the caught share of both planners,
-    # paired by pile, must have an interval that includes 0 (too few piles per kind for a
-    # cap on the difference to be more than noise)
+        out[p] = {share: share_check(rows_a, rows_b, p, share) for share in ("caught", "gn1")}
+        every &= all(c["agrees"] for c in out[p].values())
+        out[p]["piles"] = len(_paired(rows_a, rows_b, p)[0])
     out["kinds"] = {}
-    pile_of = {r["seed"]: r for r in rows_a}
-    caught_a, caught_b = _caught_per_pile(rows_a), _caught_per_pile(rows_b)
     for key, values in (("towel", KINDS), ("scene", SCENES)):
         for value in values:
-            kind = [s for s in seeds if str(pile_of[s][key]) == value]
-            ca = [caught_a[s] for s in kind]
-            cb = [caught_b[s] for s in kind]
-            d = paired_difference(
-                [c for c, _ in ca], [n for _, n in ca], [c for c, _ in cb], [n for _, n in cb]
-            )
-            ok = not (len(kind) >= 2 and d.excludes_zero())
-            out["kinds"][f"{key}={value}"] = {
-                "difference": d.to_dict(),
-                "agrees": ok,
-                "piles": len(kind),
-            }
-            every &= ok
+            check = kind_check(rows_a, rows_b, key, value)
+            out["kinds"][f"{key}={value}"] = check
+            every &= check["agrees"]
     out["agrees"] = every
     return out
+
+
+def _paired(rows_a: list[dict], rows_b: list[dict], planner: str) -> tuple[list, dict, dict]:
+    """The piles (seeds) both conditions tried under ``planner``, and each one's try."""
+    a = {r["seed"]: r for r in rows_a if r["planner"] == planner}
+    b = {r["seed"]: r for r in rows_b if r["planner"] == planner}
+    return sorted(set(a) & set(b)), a, b
+
+
+def share_check(rows_a: list[dict], rows_b: list[dict], planner: str, share: str) -> dict:
+    """One rule of :func:`agreement`: ``planner``'s ``share`` ("caught" or "gn1"), B minus
+    A paired by pile; it agrees if the difference is at most :data:`MAX_DIFFERENCE` and its
+    95 % interval (two piles at least) includes 0."""
+    from towelsim.reporting.stats import paired_difference
+
+    both, a, b = _paired(rows_a, rows_b, planner)
+    hit = (lambda r: r["caught"]) if share == "caught" else (lambda r: r["gn"] == 1)
+    ones = [1] * len(both)
+    d = paired_difference(
+        [int(hit(a[s])) for s in both], ones, [int(hit(b[s])) for s in both], ones
+    )
+    ok = bool(
+        both
+        and abs(d.estimate) <= MAX_DIFFERENCE
+        and not d.excludes_zero()
+        and d.low == d.low  # an interval (two piles at least)
+    )
+    return {"difference": d.to_dict(), "agrees": ok}
+
+
+def kind_check(rows_a: list[dict], rows_b: list[dict], key: str, value: str) -> dict:
+    """One rule of :func:`agreement`: the caught share of both planners on the piles whose
+    ``key`` ("towel" or "scene") is ``value``, B minus A paired by pile; it agrees unless
+    its 95 % interval excludes 0. An aggregate that agrees can hide a towel kind or scene
+    that does not, and the paper's tables are made of them; there are too few piles per
+    kind for a cap on the difference to be more than noise."""
+    from towelsim.reporting.stats import paired_difference
+
+    seeds = sorted({r["seed"] for r in rows_a} & {r["seed"] for r in rows_b})
+    pile_of = {r["seed"]: r for r in rows_a}
+    caught_a, caught_b = _caught_per_pile(rows_a), _caught_per_pile(rows_b)
+    kind = [s for s in seeds if str(pile_of[s][key]) == value]
+    ca = [caught_a[s] for s in kind]
+    cb = [caught_b[s] for s in kind]
+    d = paired_difference(
+        [c for c, _ in ca], [n for _, n in ca], [c for c, _ in cb], [n for _, n in cb]
+    )
+    ok = not (len(kind) >= 2 and d.excludes_zero())
+    return {"difference": d.to_dict(), "agrees": ok, "piles": len(kind)}
 
 
 def _caught_per_pile(rows: list[dict]) -> dict[int, tuple[int, int]]:
@@ -593,6 +612,10 @@ def choose(
     reference = None
     spot, candidate = defined[0], defined[1]
     decisive = checks.get(f"{candidate} vs {spot}")
+    if decisive is None:
+        decisive = _settled_check(by_name, spot, candidate)
+        if decisive is not None:
+            checks[f"{candidate} vs {spot}"] = decisive
     if decisive is not None and decisive["agrees"]:
         reference = candidate
     default, basis = None, None
@@ -618,6 +641,24 @@ def choose(
                 "first_tries_only": sorted(first_tries_only),
             }
     return reference, default, checks, basis
+
+
+def _settled_check(by_name: dict[str, list[dict]], spot: str, candidate: str) -> dict | None:
+    """The unfinished spot check against the candidate reference, if its verdict is settled
+    whatever its remaining piles give (:mod:`~towelsim.experiments.bench.convergence_settled`):
+    the agreement on the piles it has, its ``"agrees"`` the settled verdict and
+    ``"settled"`` how it was settled. None while it is open, while the candidate has fewer
+    than :data:`MIN_TRIES` tries, or while the spot check has fewer than the issue's 20."""
+    rows_spot, rows_candidate = by_name.get(spot, []), by_name.get(candidate, [])
+    if len(rows_candidate) < MIN_TRIES or len(rows_spot) < len(PLANNERS) * SPOT_CHECK_FIRST:
+        return None
+    verdict = convergence_settled.settled(rows_spot, rows_candidate)
+    if verdict is None or verdict["verdict"] is None:
+        return None
+    check = agreement(rows_spot, rows_candidate)
+    check["agrees"] = verdict["verdict"] == "agrees"
+    check["settled"] = {**verdict, "tries": len(rows_spot), "planned": planned_tries(spot)}
+    return check
 
 
 def summary(out: Path, protocol_run: str | None = None) -> dict:
@@ -657,7 +698,9 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "provisional": provisional(by_name),
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
-            "with the finer spot check (none while either is unfinished); default: the "
+            "with the finer spot check (none while either is unfinished, unless the spot "
+            "check has >= 20 tries and its verdict is settled: the same whatever its "
+            "remaining piles give); default: the "
             "cheapest condition (median cost of a try, its share of its pile's drop included; "
             "timed in one run, --cost, when that run has every candidate that could be the "
             "cheapest, else the campaign's) "
@@ -775,7 +818,7 @@ def markdown(s: dict) -> str:
     lines += ["", "## Agreement", ""]
     for pair, check in s["agreements"].items():
         if "highest_point" in check:
-            lines.append(f"* {pair}: {_agreement_text(check)}")
+            lines.append(f"* {pair}: {_agreement_text(check)}{_settled_text(check)}")
     first = s.get("spot_check_first") or {}
     if first:
         lines += [
@@ -829,10 +872,11 @@ def markdown(s: dict) -> str:
             "*agrees* means that no larger difference was seen, not that the shares are "
             "equal.",
         ]
+    why = "" if s["reference"] else _no_reference(s)
     lines += [
         "",
-        f"**Reference:** {s['reference'] or 'none yet'}. "
-        f"**Default:** {s['default'] or 'none yet'}.",
+        f"**Reference:** {s['reference'] or why}. "
+        f"**Default:** {s['default'] or ('none' if why.startswith('none:') else 'none yet')}.",
         "",
         f"Rule: {s['rule']}.",
     ]
@@ -850,6 +894,35 @@ def markdown(s: dict) -> str:
     lines += convergence_cost.markdown(s.get("cost_in_one_run"))
     lines += convergence_pile20.markdown(s.get("pile20_all") or {})
     return "\n".join(lines) + "\n"
+
+
+def _settled_text(check: dict) -> str:
+    """What an unfinished spot check's settled verdict rests on, in words ("" if finished)."""
+    settled = check.get("settled")
+    if not settled:
+        return ""
+    because = ", ".join(b.replace("=", " = ") for b in settled["because"])
+    return (
+        f"; on {settled['tries']} of its {settled['planned']} tries, and **settled**: "
+        f"it {settled['verdict']} whatever its {len(settled['left'])} remaining piles "
+        f"({', '.join(map(str, settled['left']))}) give"
+        + (f" (the caught share on {because} fails under every outcome)" if because else "")
+    )
+
+
+def _no_reference(s: dict) -> str:
+    """Why there is no reference: the spot check disagrees (finished, or settled), or it is
+    not decided yet."""
+    uniform = sorted((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
+    spot, candidate = uniform[0], uniform[1]
+    check = s["agreements"].get(f"{candidate} vs {spot}")
+    if check is None:
+        return "none yet"
+    return (
+        f"none: `{candidate}` does not agree with the spot check `{spot}`, so no uniform "
+        f"mesh down to {CONDITIONS[candidate].grasp_spacing * 1000:g} mm is converged and a "
+        "finer spot check is needed"
+    )
 
 
 def _agreement_text(check: dict) -> str:

@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -100,8 +101,15 @@ def paired_difference(a_successes, a_tries, b_successes, b_tries, level: float =
         return Interval(pb - pa, math.nan, math.nan)
     residual = (sb - pb * nb) / nb.mean() - (sa - pa * na) / na.mean()
     se = math.sqrt(float(np.sum(residual**2)) / (piles * (piles - 1)))
-    q = float(stats.t.ppf(0.5 + level / 2, piles - 1))
+    q = _t_quantile(0.5 + level / 2, piles - 1)
     return Interval(pb - pa, pb - pa - q * se, pb - pa + q * se)
+
+
+@functools.lru_cache(maxsize=256)
+def _t_quantile(p: float, df: int) -> float:
+    """Student-t quantile, cached: SciPy's takes a millisecond, and the convergence
+    benchmark asks for the same few thousands of times."""
+    return float(stats.t.ppf(p, df))
 
 
 def unpaired_difference(
