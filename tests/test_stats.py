@@ -9,7 +9,12 @@ import pytest
 from scipy import stats as scipy_stats
 
 from towelsim.errors import ConfigError
-from towelsim.reporting.stats import paired_difference, unpaired_difference, wilson
+from towelsim.reporting.stats import (
+    paired_difference,
+    paired_permutation_p,
+    unpaired_difference,
+    wilson,
+)
 
 
 @pytest.mark.parametrize(
@@ -89,3 +94,27 @@ def test_paired_difference_needs_matching_piles():
     with pytest.raises(ConfigError):
         paired_difference([1, 2], [2, 2], [1], [2])
     assert math.isnan(paired_difference([1], [2], [2], [2]).low)
+
+
+def test_the_randomization_test_counts_every_swap_of_the_piles_that_differ():
+    # four piles caught once by B and never by A, seven alike: 2 of the 2^4 swaps are as
+    # far from 0 as the observed difference (all four one way, or all the other)
+    a, b, n = [0] * 11, [1] * 4 + [0] * 7, [2] * 11
+    assert paired_permutation_p(a, n, b, n) == pytest.approx(2 / 16)
+    assert paired_permutation_p(b, n, a, n) == pytest.approx(2 / 16)  # two-sided
+    assert paired_permutation_p(a, n, a, n) == 1.0  # no pile differs
+    assert math.isnan(paired_permutation_p([0], [0], [0], [0]))
+    with pytest.raises(ConfigError):
+        paired_permutation_p([0, 1], [1, 1], [0], [1])
+
+
+def test_the_randomization_test_past_the_exact_limit_is_sampled_from_a_fixed_seed():
+    rng = np.random.default_rng(3)
+    a, b = (rng.random(40) < 0.3).astype(int), (rng.random(40) < 0.6).astype(int)
+    ones = [1] * 40
+    p = paired_permutation_p(a, ones, b, ones)
+    assert p == paired_permutation_p(a, ones, b, ones)  # deterministic
+    # one try a pile: the randomization test is the exact sign test on the discordant piles
+    up, down = int(((b == 1) & (a == 0)).sum()), int(((a == 1) & (b == 0)).sum())
+    assert up + down > 16  # past the exact limit
+    assert p == pytest.approx(scipy_stats.binomtest(up, up + down).pvalue, abs=0.01)

@@ -9,6 +9,12 @@
   Student-t quantile on ``piles - 1`` degrees of freedom. When every pile has the same
   number of tries for both planners this is exactly the paired t interval of the per-pile
   rate differences. Pairing removes the pile-to-pile variation both planners share.
+* :func:`paired_permutation_p` — the exact two-sided p-value of the same difference by
+  Fisher's randomization test for paired data: under "the two conditions do not differ"
+  each pile's two sets of tries are exchangeable, so the difference is recomputed under
+  every swap of the piles that differ. Its size is at most the level at any count, but on
+  piles where few tries succeed it is far below it, and so has less power than the t
+  interval (``experiments/studies/agreement_power.py`` measures both).
 * :func:`unpaired_difference` — the difference of two independent proportions with
   Newcombe's hybrid score interval (Newcombe 1998, method 10, built from the two Wilson
   intervals; sound at small counts, unlike the Wald interval), e.g. towelsim against the
@@ -103,6 +109,50 @@ def paired_difference(a_successes, a_tries, b_successes, b_tries, level: float =
     se = math.sqrt(float(np.sum(residual**2)) / (piles * (piles - 1)))
     q = _t_quantile(0.5 + level / 2, piles - 1)
     return Interval(pb - pa, pb - pa - q * se, pb - pa + q * se)
+
+
+#: the most piles that differ whose swaps are all enumerated (2^16 = 65,536); past it,
+#: :data:`PERMUTATIONS` random swaps drawn from a fixed seed
+EXACT_PILES = 16
+PERMUTATIONS = 65_536
+
+
+def paired_permutation_p(a_successes, a_tries, b_successes, b_tries) -> float:
+    """Two-sided p-value of "rate of B minus rate of A" (pooled over the same piles, as in
+    :func:`paired_difference`) by the paired randomization test (Fisher 1935, §21).
+
+    Under the null hypothesis the two conditions' tries on a pile are exchangeable, so
+    each pile may be swapped. The p-value is the share of the swaps whose difference is at
+    least as far from 0 as the one observed. Piles whose two sides are alike change nothing
+    when swapped and are left out. All swaps are enumerated up to :data:`EXACT_PILES`
+    differing piles; past that, a fixed-seed sample of :data:`PERMUTATIONS` swaps is
+    drawn, so the answer is deterministic. Returns 1.0 when no pile differs, and NaN when
+    either side has no tries.
+    """
+    sa, na, sb, nb = (
+        np.asarray(v, dtype=float) for v in (a_successes, a_tries, b_successes, b_tries)
+    )
+    if not sa.shape == na.shape == sb.shape == nb.shape or sa.ndim != 1:
+        raise ConfigError("paired_permutation_p needs four equally long per-pile sequences")
+    if na.sum() == 0 or nb.sum() == 0:
+        return math.nan
+    differ = (sa != sb) | (na != nb)
+    if not differ.any():
+        return 1.0
+    k = int(differ.sum())
+    if k <= EXACT_PILES:
+        swap = ((np.arange(2**k)[:, None] >> np.arange(k)) & 1).astype(bool)
+    else:
+        swap = np.random.default_rng(0).random((PERMUTATIONS, k)) < 0.5
+    da, db, ta, tb = sa[differ], sb[differ], na[differ], nb[differ]
+    fixed_s, fixed_n = sa[~differ].sum(), na[~differ].sum()  # alike on both sides
+    sum_a = fixed_s + np.where(swap, db, da).sum(axis=1)
+    sum_b = fixed_s + np.where(swap, da, db).sum(axis=1)
+    tries_a = fixed_n + np.where(swap, tb, ta).sum(axis=1)
+    tries_b = fixed_n + np.where(swap, ta, tb).sum(axis=1)
+    stat = np.abs(sum_b / tries_b - sum_a / tries_a)
+    observed = abs(sb.sum() / nb.sum() - sa.sum() / na.sum())
+    return float(np.mean(stat >= observed - 1e-12))
 
 
 @functools.lru_cache(maxsize=256)
