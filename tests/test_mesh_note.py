@@ -11,7 +11,7 @@ def test_every_preset_is_mesh_dependent_while_no_cloth_is_converged(monkeypatch)
     for name in PRESETS:
         note = mesh.mesh_note(name)
         assert note.startswith("**Mesh-dependent, not a result:**")
-        assert "no towel mesh is converged yet" in note
+        assert "no towel mesh is converged" in note
     assert "5 cm towels" in mesh.mesh_note("coarse")
     assert mesh.mesh_text("multires") == "5 cm towels, re-meshed to 1 cm under the gripper"
     assert mesh.mesh_text(None) == mesh.mesh_text("fast") == "3 cm towels"  # the default

@@ -14,8 +14,8 @@ change with the mesh, beside the numbers: ``summary.md``, ``table_N.md``, ``comp
 from __future__ import annotations
 
 #: physics presets whose cloth ``towelsim bench convergence`` has found converged (the
-#: reference's, or one that agrees with it); none yet: the outcome still moves between 2 and
-#: 1.5 cm, and the 1 cm spot check has not settled whether 1.5 cm is converged
+#: reference's, or one that agrees with it); none: 1.5 cm does not agree with the 1 cm spot
+#: check, so the outcome still moves below 1.5 cm
 CONVERGED_PRESETS: frozenset[str] = frozenset()
 
 #: where the convergence benchmark's committed report is
@@ -54,8 +54,8 @@ def mesh_note(physics: str | None) -> str | None:
     which = (
         f"converged: {', '.join(f'`{n}`' for n in sorted(CONVERGED_PRESETS))}"
         if CONVERGED_PRESETS
-        else "no towel mesh is converged yet: there is no reference while the 1 cm spot check "
-        "is unfinished"
+        else "no towel mesh is converged: 1.5 cm, the finest mesh with all its tries, does not "
+        "agree with the 1 cm spot check"
     )
     return (
         f"**Mesh-dependent, not a result:** these tries ran on {mesh_text(physics)}, which "
