@@ -49,6 +49,8 @@ def _write(tmp_path, *groups) -> None:
 
 
 CONVERGED = {"highest_point": 0.5, "convex_wrinkle": 0.6}
+#: the spot check (the finest uniform condition) and the mesh it rules on
+SPOT, REF = bc.uniform_ladder()[:2]
 
 
 def test_the_json_has_the_fields_the_issue_names(tmp_path):
@@ -73,16 +75,16 @@ def test_the_reference_is_the_finest_complete_mesh_that_agrees_with_the_next_fin
     _write(
         tmp_path,
         _rows("uniform_30mm", {"highest_point": 0.1, "convex_wrinkle": 0.1}, 30, 5, seed=1),
-        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
-        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2),  # the same draws on its piles
+        _rows(REF, CONVERGED, 30, 40, seed=2),
+        _rows(SPOT, CONVERGED, 30, 300, seed=2),  # the same draws on its piles
         _rows("multires_50_10", CONVERGED, 30, 20, seed=2),
     )
     s = bc.summary(tmp_path)
-    assert s["reference"] == "uniform_15mm"
+    assert s["reference"] == REF
     assert s["default"] == "multires_50_10"  # cheaper than the reference, and agrees
-    assert not s["agreements"]["uniform_30mm vs uniform_15mm"]["agrees"]
+    assert not s["agreements"][f"uniform_30mm vs {REF}"]["agrees"]
     prov = s["provisional"]  # for reading: every condition against the finest uniform one
-    assert prov["against"] == "uniform_15mm" and prov["checks"]["multires_50_10"]["agrees"]
+    assert prov["against"] == REF and prov["checks"]["multires_50_10"]["agrees"]
     assert not prov["checks"]["uniform_30mm"]["agrees"]
 
 
@@ -90,35 +92,62 @@ def test_the_default_pays_for_its_piles_too(tmp_path):
     _write(
         tmp_path,
         _rows("uniform_20mm", CONVERGED, 30, 5, seed=2, pile=400.0),  # cheap tries, dear piles
-        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2, pile=600.0),
-        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2, pile=3000.0),
+        _rows(REF, CONVERGED, 30, 40, seed=2, pile=600.0),
+        _rows(SPOT, CONVERGED, 30, 300, seed=2, pile=3000.0),
         _rows("multires_50_10", CONVERGED, 30, 20, seed=2, pile=10.0),
     )
     s = bc.summary(tmp_path)
-    assert s["reference"] == "uniform_15mm" and s["default"] == "multires_50_10"
+    assert s["reference"] == REF and s["default"] == "multires_50_10"
     assert s["conditions"]["uniform_20mm"]["cost_s_median"] == 5 + 400 / 2
 
 
 def test_no_reference_while_the_spot_check_is_unfinished_or_disagrees(tmp_path):
     _write(
         tmp_path,
-        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
-        _rows("uniform_10mm", CONVERGED, 10, 300, seed=2),  # 20 of its 60 tries
+        _rows(REF, CONVERGED, 30, 40, seed=2),
+        _rows(SPOT, CONVERGED, 10, 300, seed=2),  # 20 of its 60 tries
     )
     s = bc.summary(tmp_path)
     assert s["reference"] is None
-    # the verdict on the spot check's first 10 piles (20 tries) is reported, not used
+    bc.write_report(tmp_path, None, None)
+    assert (
+        f"none yet: the spot check `{SPOT}` has not ruled" in (tmp_path / "summary.md").read_text()
+    )
+    more = _rows(SPOT, {"highest_point": 1.0, "convex_wrinkle": 1.0}, 30, 1)
+    _write(tmp_path, more[20:])
+    s = bc.summary(tmp_path)
+    assert s["reference"] is None and s["default"] is None
+    assert not s["agreements"][f"{REF} vs {SPOT}"]["agrees"]
+
+
+def test_the_first_spot_checks_verdict_on_its_first_piles_is_reported_not_used(tmp_path):
+    _write(
+        tmp_path,
+        _rows(bc.FIRST_CANDIDATE, CONVERGED, 30, 40, seed=2),
+        _rows(bc.FIRST_SPOT, CONVERGED, 10, 300, seed=2),  # 20 of its 60 tries
+    )
+    s = bc.summary(tmp_path)
     assert s["spot_check_first"]["check"]["agrees"]
     assert s["spot_check_first"]["seeds"] == [bc.SEED0 + j for j in range(10)]
     bc.write_report(tmp_path, None, None)
     assert (
-        "as first planned (`uniform_10mm`'s first 10 piles, 20 tries"
+        f"as first planned (`{bc.FIRST_SPOT}`'s first 10 piles, 20 tries"
         in (tmp_path / "summary.md").read_text()
     )
-    more = _rows("uniform_10mm", {"highest_point": 1.0, "convex_wrinkle": 1.0}, 30, 1)
-    _write(tmp_path, more[20:])
-    s = bc.summary(tmp_path)
-    assert s["reference"] is None and s["default"] is None
+
+
+def test_a_disagreement_below_an_open_spot_check_is_said_beside_the_missing_reference(tmp_path):
+    coarser = bc.uniform_ladder()[2]
+    _write(
+        tmp_path,
+        _rows(coarser, {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40, seed=2),
+        _rows(REF, {"highest_point": 0.9, "convex_wrinkle": 0.9}, 30, 300, seed=2),
+    )
+    s = bc.write_report(tmp_path, None, None)
+    assert s["reference"] is None and not s["agreements"][f"{coarser} vs {REF}"]["agrees"]
+    text = (tmp_path / "summary.md").read_text()
+    assert f"(`{coarser}` does not agree with `{REF}`, so no coarser uniform mesh" in text
+    assert "**Default:** none yet." in text
 
 
 def test_a_pile_that_cannot_be_dropped_is_logged_and_the_next_seed_taken(tmp_path, monkeypatch):

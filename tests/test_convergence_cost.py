@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 
-from test_bench_convergence import CONVERGED, _rows, _write, refused
+from test_bench_convergence import CONVERGED, REF, SPOT, _rows, _write, refused
 from towelsim.experiments.bench import bench_convergence as bc
 from towelsim.experiments.bench import convergence_cost as cc
 
@@ -16,8 +16,8 @@ def _campaign(tmp_path) -> None:
     with it: by the campaign's costs `uniform_20mm` is the cheapest."""
     _write(
         tmp_path,
-        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
-        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2),
+        _rows(REF, CONVERGED, 30, 40, seed=2),
+        _rows(SPOT, CONVERGED, 30, 300, seed=2),
         _rows("uniform_20mm", CONVERGED, 30, 20, seed=2),
         _rows("multires_50_10", CONVERGED, 30, 25, seed=2),
     )
@@ -32,7 +32,7 @@ def _timed(tmp_path, walls: dict[str, float], piles: int = 3) -> None:
 def test_without_a_timing_run_the_default_is_the_cheapest_by_the_campaigns_costs(tmp_path):
     _campaign(tmp_path)
     s = bc.summary(tmp_path)
-    assert s["reference"] == "uniform_15mm" and s["default"] == "uniform_20mm"
+    assert s["reference"] == REF and s["default"] == "uniform_20mm"
     assert s["default_chosen_by"]["source"] == "campaign"
     assert s["cost_in_one_run"] is None
 
@@ -42,12 +42,12 @@ def test_costs_timed_in_one_run_choose_the_default_when_they_cover_every_candida
     _timed(tmp_path, {"uniform_20mm": 60, "multires_50_10": 30})  # the reference is missing
     s = bc.summary(tmp_path)
     assert s["default"] == "uniform_20mm" and s["default_chosen_by"]["source"] == "campaign"
-    _timed(tmp_path, {"uniform_15mm": 100})  # the spot check, at 305 s, cannot be cheapest
+    _timed(tmp_path, {REF: 100})  # the spot check, at 305 s, cannot be cheapest
     s = bc.summary(tmp_path)
     assert s["default"] == "multires_50_10"
     basis = s["default_chosen_by"]
     assert basis["source"] == "one run"
-    assert basis["costs"] == {"uniform_15mm": 105.0, "uniform_20mm": 65.0, "multires_50_10": 35.0}
+    assert basis["costs"] == {REF: 105.0, "uniform_20mm": 65.0, "multires_50_10": 35.0}
     timed = s["cost_in_one_run"]
     assert timed["seeds"] == [bc.SEED0, bc.SEED0 + 1, bc.SEED0 + 2]
     assert timed["outcomes"] == {"compared": 18, "as_in_the_campaign": 18}
@@ -102,14 +102,14 @@ def test_a_condition_with_a_finer_top_towel_alone_is_never_the_default(tmp_path)
     try its top is coarse cloth."""
     _write(
         tmp_path,
-        _rows("uniform_15mm", CONVERGED, 30, 40, seed=2),
-        _rows("uniform_10mm", CONVERGED, 30, 300, seed=2),
+        _rows(REF, CONVERGED, 30, 40, seed=2),
+        _rows(SPOT, CONVERGED, 30, 300, seed=2),
         _rows("multires_50_10_top15", CONVERGED, 30, 5, seed=2),  # agrees, and cheapest
     )
     assert not bc.CONDITIONS["multires_50_10_top15"].whole_pile
     assert bc.CONDITIONS["multires_50_10"].whole_pile and bc.CONDITIONS["uniform_20mm"].whole_pile
     s = bc.summary(tmp_path)
-    assert s["reference"] == "uniform_15mm" and s["default"] == "uniform_15mm"
+    assert s["reference"] == REF and s["default"] == REF
     assert s["default_chosen_by"]["first_tries_only"] == ["multires_50_10_top15"]
     assert "multires_50_10_top15" not in s["default_chosen_by"]["costs"]
     bc.write_report(tmp_path, None, None)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from test_bench_convergence import CONVERGED, _rows, _write
+from test_bench_convergence import CONVERGED, REF, SPOT, _rows, _write
 from towelsim.experiments.bench import bench_convergence as bc
 from towelsim.experiments.bench import convergence_settled as cs
 
@@ -24,38 +24,38 @@ def _complete(spot: list[dict], candidate: list[dict], outcome: dict) -> list[di
 
 def test_a_verdict_that_no_remaining_pile_can_change_is_settled_and_decides(tmp_path):
     # the towels (every odd pile) caught by the spot check and never by the candidate
-    spot = _rows("uniform_10mm", CONVERGED, 26, 300, seed=2)
+    spot = _rows(SPOT, CONVERGED, 26, 300, seed=2)
     for r in spot:
         r["caught"], r["gn"] = r["towel"] == "towel", int(r["towel"] == "towel")
-    candidate = _rows("uniform_15mm", {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40)
+    candidate = _rows(REF, {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40)
     verdict = cs.settled(spot, candidate)
     assert verdict["left"] == [bc.SEED0 + j for j in range(26, 30)]
     assert verdict["verdict"] == "does not agree" and "towel=towel" in verdict["because"]
     _write(tmp_path, spot, candidate)
     s = bc.write_report(tmp_path, None, None)
     assert s["reference"] is None and s["default"] is None
-    check = s["agreements"]["uniform_15mm vs uniform_10mm"]
+    check = s["agreements"][f"{REF} vs {SPOT}"]
     assert not check["agrees"] and check["settled"]["tries"] == 52
     text = (tmp_path / "summary.md").read_text()
     assert "**settled**: it does not agree whatever its 4 remaining piles" in text
-    assert "**Reference:** none: `uniform_15mm` does not agree with the spot check" in text
+    assert f"**Reference:** none: `{REF}` does not agree with the spot check" in text
     assert "**Default:** none." in text
 
 
 def test_a_spot_check_that_agrees_whatever_comes_names_the_reference_early(tmp_path):
-    same = _rows("uniform_15mm", CONVERGED, 30, 40, seed=2)
-    spot = [r for r in _rows("uniform_10mm", CONVERGED, 30, 300, seed=2) if r["seed"] < 5029]
+    same = _rows(REF, CONVERGED, 30, 40, seed=2)
+    spot = [r for r in _rows(SPOT, CONVERGED, 30, 300, seed=2) if r["seed"] < 5029]
     verdict = cs.settled(spot, same)
     assert verdict == {"left": [5029], "verdict": "agrees", "because": []}
     _write(tmp_path, spot, same)
     s = bc.summary(tmp_path)
-    assert s["reference"] == "uniform_15mm"
-    assert s["agreements"]["uniform_15mm vs uniform_10mm"]["settled"]["verdict"] == "agrees"
+    assert s["reference"] == REF
+    assert s["agreements"][f"{REF} vs {SPOT}"]["settled"]["verdict"] == "agrees"
 
 
 def test_an_open_verdict_or_too_many_piles_left_decides_nothing(tmp_path):
-    same = _rows("uniform_15mm", CONVERGED, 30, 40, seed=2)
-    spot = [r for r in _rows("uniform_10mm", CONVERGED, 30, 300, seed=2) if r["seed"] < 5022]
+    same = _rows(REF, CONVERGED, 30, 40, seed=2)
+    spot = [r for r in _rows(SPOT, CONVERGED, 30, 300, seed=2) if r["seed"] < 5022]
     assert cs.settled(spot, same)["verdict"] is None  # 8 left: more than MAX_LEFT
     assert len(cs.settled(spot, same)["left"]) > cs.MAX_LEFT
     assert cs.settled(same, same) is None  # nothing left: the agreement is the verdict
@@ -72,13 +72,13 @@ def test_a_settled_verdict_is_the_verdict_of_every_completion():
     called = {"agrees": 0, "does not agree": 0, None: 0}
     for trial in range(12):
         shares = {p: float(rng.uniform(0.1, 0.6)) for p in bc.PLANNERS}
-        candidate = _rows("uniform_15mm", shares, 24, 40, seed=trial)
+        candidate = _rows(REF, shares, 24, 40, seed=trial)
         flip = rng.uniform(0, 0.3)  # the spot check: the candidate's tries, some flipped
         spot = []
         for r in candidate:
             if r["seed"] < bc.SEED0 + 22:
                 hit = r["caught"] != (rng.random() < flip)
-                spot.append({**r, "condition": "uniform_10mm", "caught": hit, "gn": int(hit)})
+                spot.append({**r, "condition": SPOT, "caught": hit, "gn": int(hit)})
         verdict = cs.settled(spot, candidate)
         called[verdict["verdict"]] += 1
         if verdict["verdict"] is None:
@@ -101,14 +101,14 @@ def test_every_outcome_is_tried_because_a_rule_need_not_be_monotone():
     pile left: its rule fails if that pile is caught once, and holds if it is caught never
     or twice (the second catch widens the interval back over 0). Only the extremes would
     call the rule settled."""
-    candidate = _rows("uniform_15mm", {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40)
+    candidate = _rows(REF, {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40)
     spot, caught = [], 0
     for r in candidate:
         if r["seed"] >= bc.SEED0 + 28:  # left: 5028 (square towels), 5029 (towels)
             continue
         hit = r["towel"] == "towel" and r["planner"] == "convex_wrinkle" and caught < 3
         caught += hit
-        spot.append({**r, "condition": "uniform_10mm", "caught": hit, "gn": int(hit)})
+        spot.append({**r, "condition": SPOT, "caught": hit, "gn": int(hit)})
     last = [(r["seed"], r["planner"]) for r in candidate if r["seed"] == bc.SEED0 + 29]
 
     def holds(catches: int) -> bool:

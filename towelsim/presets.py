@@ -113,7 +113,9 @@ MULTIRES = dataclasses.replace(
 )
 
 
-def mesh_preset(pile_mm: int, grasp_mm: int | None = None, top_mm: int | None = None) -> Preset:
+def mesh_preset(
+    pile_mm: float, grasp_mm: float | None = None, top_mm: float | None = None
+) -> Preset:
     """``fast``'s physics on another towel mesh: the pile dropped on a ``pile_mm`` mm mesh,
     its top towel on ``top_mm`` (``None``: the same), and the cloth near each grasp
     re-meshed to ``grasp_mm`` (``None``: not re-meshed, a uniform mesh). Named as the
@@ -151,6 +153,7 @@ MESH_PRESETS: tuple[Preset, ...] = (
     mesh_preset(20),
     mesh_preset(15),
     mesh_preset(10),
+    mesh_preset(7.5),
     mesh_preset(50, 10),
     mesh_preset(30, 10),
     mesh_preset(50, 15),

@@ -18,16 +18,17 @@ with Wilson intervals, and the median try's wall time.
 * **Tries.** On each settled pile, each planner (:data:`PLANNERS`) makes one try from the
   same state, with the same camera noise: 2 tries per pile.
 * **Conditions** (:data:`CONDITIONS`). ``uniform_<mm>mm``: the pile dropped and picked on
-  one uniform mesh (5, 3, 2, 1.5 and 1 cm with 30 piles, 60 tries; the 1 cm is the spot
-  check that says whether 1.5 cm is converged, planned at 10 piles at first, and its
-  verdict on them is reported too, :data:`SPOT_CHECK`). ``multires_<pile>_<grasp>``: the pile
+  one uniform mesh (5, 3, 2, 1.5, 1 and 0.75 cm with 30 piles, 60 tries; the 1 cm was the
+  spot check that says whether 1.5 cm is converged, planned at 10 piles at first, and its
+  verdict on them is reported too, :data:`SPOT_CHECK`; 1.5 cm does not agree with it, so
+  the 7.5 mm mesh was added to say whether 1 cm is, :data:`SPOT_CHECK_2`). ``multires_<pile>_<grasp>``: the pile
   dropped on the coarse mesh, the cloth near each grasp re-meshed to the grasp spacing
   (:mod:`towelsim.sim.multires`) from the approach until the lift has ended;
   ``multires_<pile>_<grasp>_top<mm>``: the same with the pile's top towel (the last dropped)
   on a ``<mm>`` mesh, so that the camera sees it as the uniform fine piles show it (the
   issue's question: must the planner's view show grasp-scale wrinkles?).
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
-  agrees with the spot check (the 1.5 cm with the 1 cm); none while either is unfinished,
+  agrees with the spot check, the finest uniform condition (the 1 cm with the 7.5 mm); none while either is unfinished,
   and none if they disagree (a finer mesh is needed). An unfinished spot check with at
   least 20 tries decides too, once its verdict is *settled*: the same whatever its
   remaining piles give (:mod:`~towelsim.experiments.bench.convergence_settled`). Coarser
@@ -101,9 +102,18 @@ MIN_TRIES = 60
 #: after 18 tries and before the 20th's outcome was known, because at 10 piles the rule's
 #: 12-point cap is one pile's difference and the issue asks for 60 tries per condition;
 #: the verdict on its first 10 piles is reported as well (``spot_check_first``)
-SPOT_CHECK = "the spot check: a uniform 1 cm mesh, 30 piles (60 tries; 10 piles as first planned)"
+SPOT_CHECK = (
+    "the first spot check: a uniform 1 cm mesh, 30 piles (60 tries; 10 piles as first "
+    "planned); 1.5 cm does not agree with it"
+)
 #: the spot check's piles as first planned (its verdict on them is reported)
 SPOT_CHECK_FIRST = 10
+#: the 1 cm spot check and the mesh it checks (its verdict on its first piles is reported)
+FIRST_SPOT, FIRST_CANDIDATE = "uniform_10mm", "uniform_15mm"
+#: the 7.5 mm condition: added on 2026-12-24 (sixth session) once 1.5 cm was found not to
+#: agree with 1 cm, to say whether 1 cm is converged; planned at 30 piles like every other
+#: condition, and decided early once its verdict is settled (``convergence_settled``)
+SPOT_CHECK_2 = "the second spot check: a uniform 7.5 mm mesh, 30 piles (60 tries)"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,12 +178,19 @@ CONDITIONS: dict[str, Condition] = {
         Condition("uniform_20mm"),
         Condition("uniform_15mm"),
         Condition("uniform_10mm", what=SPOT_CHECK),
+        Condition("uniform_7.5mm", what=SPOT_CHECK_2),
         Condition("multires_50_10"),
         Condition("multires_30_10"),
         Condition("multires_50_15"),
         Condition("multires_50_10_top15"),
     )
 }
+
+
+def uniform_ladder() -> list[str]:
+    """The uniform conditions, finest first: the spot check, the mesh it rules on, and so
+    on down to the coarsest."""
+    return sorted((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
 
 
 def pile_at(j: int) -> tuple[int, int, str, str]:
@@ -597,25 +614,24 @@ def choose(
     campaign's.
 
     Only the finest pair of uniform meshes decides the reference: the finest uniform
-    condition defined (the spot check) must have all its tries and the next coarser one at
-    least :data:`MIN_TRIES`; if they agree the coarser is the reference, if not there is
-    none (a finer mesh is needed). Until both are complete there is none either, whatever
-    coarser pairs say (they are reported, for reading, not for choosing)."""
-    defined = sorted(
-        (n for n in CONDITIONS if CONDITIONS[n].uniform), key=lambda n: CONDITIONS[n].grasp_spacing
-    )
+    condition defined (the spot check) must have all its tries, or a settled verdict
+    (:func:`_settled_check`), and the next coarser one at least :data:`MIN_TRIES`; if they
+    agree the coarser is the reference, if not there is none (a finer mesh is needed).
+    Until then there is none either, whatever coarser pairs say (they are reported, for
+    reading, not for choosing)."""
+    defined = uniform_ladder()
     checks: dict[str, dict] = {}
     for finer, coarser in zip(defined, defined[1:], strict=False):
         if finer in by_name and coarser in by_name:
             if len(by_name[coarser]) >= MIN_TRIES and len(by_name[finer]) >= planned_tries(finer):
                 checks[f"{coarser} vs {finer}"] = agreement(by_name[finer], by_name[coarser])
+            else:
+                settled = _settled_check(by_name, finer, coarser)
+                if settled is not None:
+                    checks[f"{coarser} vs {finer}"] = settled
     reference = None
     spot, candidate = defined[0], defined[1]
     decisive = checks.get(f"{candidate} vs {spot}")
-    if decisive is None:
-        decisive = _settled_check(by_name, spot, candidate)
-        if decisive is not None:
-            checks[f"{candidate} vs {spot}"] = decisive
     if decisive is not None and decisive["agrees"]:
         reference = candidate
     default, basis = None, None
@@ -722,8 +738,7 @@ def spot_check_first(by_name: dict[str, list[dict]]) -> dict:
     """The spot check as first planned: the next coarser uniform condition against the
     finest's first :data:`SPOT_CHECK_FIRST` piles (20 tries), once it has them; reported
     beside the verdict on all its piles, never used for choosing."""
-    uniform = sorted((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
-    spot, candidate = uniform[0], uniform[1]
+    spot, candidate = FIRST_SPOT, FIRST_CANDIDATE
     if spot not in by_name or candidate not in by_name:
         return {}
     seeds = sorted({r["seed"] for r in by_name[spot]})[:SPOT_CHECK_FIRST]
@@ -737,7 +752,7 @@ def spot_check_first(by_name: dict[str, list[dict]]) -> dict:
 def provisional(by_name: dict[str, list[dict]]) -> dict:
     """Every condition against the finest uniform one with half its tries or more (the
     spot check aside), for reading while the campaign runs: never used for choosing."""
-    spot = min((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
+    spot = uniform_ladder()[0]
     ready = [
         n
         for n in by_name
@@ -876,7 +891,7 @@ def markdown(s: dict) -> str:
     lines += [
         "",
         f"**Reference:** {s['reference'] or why}. "
-        f"**Default:** {s['default'] or ('none' if why.startswith('none:') else 'none yet')}.",
+        f"**Default:** {s['default'] or ('none yet' if why.startswith('none yet') else 'none')}.",
         "",
         f"Rule: {s['rule']}.",
     ]
@@ -912,12 +927,18 @@ def _settled_text(check: dict) -> str:
 
 def _no_reference(s: dict) -> str:
     """Why there is no reference: the spot check disagrees (finished, or settled), or it is
-    not decided yet."""
-    uniform = sorted((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
-    spot, candidate = uniform[0], uniform[1]
+    not decided yet (and then what the next coarser pair says, if it has ruled)."""
+    spot, candidate, coarser = uniform_ladder()[:3]
     check = s["agreements"].get(f"{candidate} vs {spot}")
     if check is None:
-        return "none yet"
+        text = f"none yet: the spot check `{spot}` has not ruled on `{candidate}`"
+        below = s["agreements"].get(f"{coarser} vs {candidate}")
+        if below is not None and not below["agrees"]:
+            text += (
+                f" (`{coarser}` does not agree with `{candidate}`, so no coarser uniform mesh "
+                "is converged)"
+            )
+        return text
     return (
         f"none: `{candidate}` does not agree with the spot check `{spot}`, so no uniform "
         f"mesh down to {CONDITIONS[candidate].grasp_spacing * 1000:g} mm is converged and a "
