@@ -21,18 +21,19 @@ with Wilson intervals, and the median try's wall time.
   one uniform mesh (5, 3, 2, 1.5, 1 and 0.75 cm with 30 piles, 60 tries; the 1 cm was the
   spot check that says whether 1.5 cm is converged, planned at 10 piles at first, and its
   verdict on them is reported too, :data:`SPOT_CHECK`; 1.5 cm does not agree with it, so
-  the 7.5 mm mesh was added to say whether 1 cm is, :data:`SPOT_CHECK_2`). ``multires_<pile>_<grasp>``: the pile
-  dropped on the coarse mesh, the cloth near each grasp re-meshed to the grasp spacing
-  (:mod:`towelsim.sim.multires`) from the approach until the lift has ended;
+  the 7.5 mm mesh was added to say whether 1 cm is, :data:`SPOT_CHECK_2`).
+  ``multires_<pile>_<grasp>``: the pile dropped on the coarse mesh, the cloth near each
+  grasp re-meshed to the grasp spacing (:mod:`towelsim.sim.multires`) from the approach
+  until the lift has ended;
   ``multires_<pile>_<grasp>_top<mm>``: the same with the pile's top towel (the last dropped)
   on a ``<mm>`` mesh, so that the camera sees it as the uniform fine piles show it (the
   issue's question: must the planner's view show grasp-scale wrinkles?).
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
-  agrees with the spot check, the finest uniform condition (the 1 cm with the 7.5 mm); none while either is unfinished,
-  and none if they disagree (a finer mesh is needed). An unfinished spot check with at
-  least 20 tries decides too, once its verdict is *settled*: the same whatever its
-  remaining piles give (:mod:`~towelsim.experiments.bench.convergence_settled`). Coarser
-  pairs are reported too.
+  agrees with the spot check, the finest uniform condition (the 1 cm with the 7.5 mm);
+  none while either is unfinished, and none if they disagree (a finer mesh is needed). An
+  unfinished spot check with at least 20 tries decides too, once its verdict is
+  *settled*: the same whatever its remaining piles give
+  (:mod:`~towelsim.experiments.bench.convergence_settled`). Coarser pairs are reported too.
   *Agrees* (:func:`agreement`): for both planners, the caught share and the GN = 1
   share each differ from the other condition's by at most 12 points, with the 95 % interval
   of the difference (paired by pile over the piles both ran) including 0; and for each towel
@@ -660,11 +661,12 @@ def choose(
 
 
 def _settled_check(by_name: dict[str, list[dict]], spot: str, candidate: str) -> dict | None:
-    """The unfinished spot check against the candidate reference, if its verdict is settled
-    whatever its remaining piles give (:mod:`~towelsim.experiments.bench.convergence_settled`):
-    the agreement on the piles it has, its ``"agrees"`` the settled verdict and
-    ``"settled"`` how it was settled. None while it is open, while the candidate has fewer
-    than :data:`MIN_TRIES` tries, or while the spot check has fewer than the issue's 20."""
+    """An unfinished uniform condition ``spot`` against the next coarser one, ``candidate``,
+    if its verdict is settled whatever its remaining piles give
+    (:mod:`~towelsim.experiments.bench.convergence_settled`): the agreement on the piles it
+    has, its ``"agrees"`` the settled verdict and ``"settled"`` how it was settled. None
+    while it is open, while the candidate has fewer than :data:`MIN_TRIES` tries, or while
+    ``spot`` has fewer than the issue's 20 for a spot check."""
     rows_spot, rows_candidate = by_name.get(spot, []), by_name.get(candidate, [])
     if len(rows_candidate) < MIN_TRIES or len(rows_spot) < len(PLANNERS) * SPOT_CHECK_FIRST:
         return None
@@ -916,12 +918,15 @@ def _settled_text(check: dict) -> str:
     settled = check.get("settled")
     if not settled:
         return ""
-    because = ", ".join(b.replace("=", " = ") for b in settled["because"])
+    rules = [
+        f"the caught share on {b.replace('=', ' = ')}" if "=" in b else f"{b} share"
+        for b in settled["because"]
+    ]
+    fails = f" ({', '.join(rules)} fails under every outcome)" if rules else ""
     return (
         f"; on {settled['tries']} of its {settled['planned']} tries, and **settled**: "
         f"it {settled['verdict']} whatever its {len(settled['left'])} remaining piles "
-        f"({', '.join(map(str, settled['left']))}) give"
-        + (f" (the caught share on {because} fails under every outcome)" if because else "")
+        f"({', '.join(map(str, settled['left']))}) give{fails}"
     )
 
 
