@@ -119,3 +119,28 @@ def test_every_outcome_is_tried_because_a_rule_need_not_be_monotone():
     assert [holds(k) for k in (0, 1, 2)] == [True, False, True]
     assert cs.rule_outcomes(spot, candidate)["towel=towel"] == {True, False}
     assert cs.settled(spot, candidate)["verdict"] is None
+
+
+def test_a_spot_check_run_until_settled_stops_once_nothing_left_could_change_it(
+    tmp_path, monkeypatch, capsys
+):
+    candidate = _rows(REF, {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40)
+    spot = _rows(SPOT, CONVERGED, 30, 300, seed=2)
+    for r in spot:  # the towels caught at the spot check's mesh, never at the candidate's
+        r["caught"], r["gn"] = r["towel"] == "towel", int(r["towel"] == "towel")
+    _write(tmp_path, candidate, spot[:44])  # 22 of its 30 piles: 8 left, still open
+    ran = []
+
+    def pile_rows(c, seed, *args, checkpoint):
+        ran.append(seed)
+        return [r for r in spot if r["seed"] == seed]
+
+    monkeypatch.setattr(bc, "pile_rows", pile_rows)
+    condition = bc.CONDITIONS[SPOT]
+    assert bc.run_condition(tmp_path, condition, 30, None, until_settled=True)
+    assert ran == [bc.SEED0 + 22, bc.SEED0 + 23]  # settled with 6 left
+    assert "settled: `" in capsys.readouterr().out
+    assert bc.summary(tmp_path)["agreements"][f"{REF} vs {SPOT}"]["settled"]["left"] == [
+        bc.SEED0 + j for j in range(24, 30)
+    ]
+    assert bc.run_condition(tmp_path, condition, 30, None) and len(ran) == 8  # without: all

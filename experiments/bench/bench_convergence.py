@@ -261,6 +261,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="the six-table run made at the default, named in the JSON",
     )
+    parser.add_argument(
+        "--until-settled",
+        action="store_true",
+        help="end a uniform condition once its verdict on the next coarser mesh is settled "
+        "(the same whatever its remaining piles give): for the spot check",
+    )
     parser.add_argument("--report", action="store_true", help="only write the report")
     parser.add_argument("--json", type=Path, default=None, help="also write the JSON here")
     parser.add_argument("--out", type=Path, default=Path("out/convergence"))
@@ -399,13 +405,16 @@ def run_condition(
     piles: int,
     stop_at: float | None,
     shard: tuple[int, int] = (0, 1),
+    until_settled: bool = False,
 ) -> bool:
     """Run the piles of ``condition`` not yet in its log (only those of ``shard``, (K, N):
     every N-th from the K-th); False if ``stop_at`` came first.
 
     The condition's piles are the first ``piles`` of the set that drop: a pile whose drop
     goes unstable or stalls (:func:`pile_rows`) is logged as not droppable and the set
-    goes on to the next seed, the same for every shard."""
+    goes on to the next seed, the same for every shard. With ``until_settled``, a uniform
+    condition also ends before a pile once its verdict on the next coarser mesh is settled
+    (:func:`settled_pair`): its remaining piles could not change it."""
     from towelsim.runs.checkpoint import append_line, unpack_file
 
     path = log_path(out, condition.name)
@@ -420,6 +429,9 @@ def run_condition(
             continue
         if stop_at is not None and time.time() >= stop_at:
             return False
+        if until_settled and (pair := settled_pair(out, condition.name)) is not None:
+            print(f"{condition.name}: {pair}; its remaining piles are not run", flush=True)
+            return True
         t0 = time.perf_counter()
         saved = pile_checkpoint(out, condition.name, seed)
         rows = pile_rows(condition, seed, towels, scene, towel, checkpoint=saved)
@@ -439,6 +451,23 @@ def run_condition(
             flush=True,
         )
     return True
+
+
+def settled_pair(out: Path, name: str) -> str | None:
+    """If uniform condition ``name`` is unfinished and its verdict on the next coarser
+    uniform mesh is settled (:func:`_settled_check`), that verdict in words; else None."""
+    ladder = uniform_ladder()
+    if name not in ladder[:-1]:
+        return None
+    coarser = ladder[ladder.index(name) + 1]
+    by_name: dict[str, list[dict]] = {}
+    for r in read_rows(out):
+        by_name.setdefault(r["condition"], []).append(r)
+    check = _settled_check(by_name, name, coarser)
+    if check is None:
+        return None
+    verdict = "agrees" if check["agrees"] else "does not agree"
+    return f"settled: `{coarser}` {verdict} with it"
 
 
 # -- the report --------------------------------------------------------------------------------
@@ -1072,7 +1101,9 @@ def run(args: argparse.Namespace) -> int:
         stop_at = deadline(args.stop_after)
         for name in args.conditions:
             c = CONDITIONS[name]
-            finished &= run_condition(args.out, c, args.piles or c.piles, stop_at, args.shard)
+            finished &= run_condition(
+                args.out, c, args.piles or c.piles, stop_at, args.shard, args.until_settled
+            )
             if not finished:
                 break
         if finished and args.cost:
