@@ -1007,20 +1007,41 @@ def _agreement_text(check: dict) -> str:
 
 def figure(s: dict, path: Path) -> None:
     """Caught and GN = 1 shares against the grasp-scale spacing, per planner, the
-    reference's intervals as bands."""
+    reference's intervals as bands; and the caught share per towel kind on the uniform
+    meshes (both planners), where an aggregate can hide kinds that move apart."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from towelsim.reporting.stats import wilson
 
     uniform = {
         n: c for n, c in s["conditions"].items() if n in CONDITIONS and CONDITIONS[n].uniform
     }
     if not uniform:
         return
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4), sharey=True)
+    xs = [c["grasp_spacing_mm"] for c in uniform.values()]
+    for kind, colour in zip(KINDS, ("tab:green", "tab:purple"), strict=True):
+        counts = [c["by_kind"][f"towel={kind}"] for c in uniform.values()]
+        ci = [wilson(k["caught"], k["tries"]) for k in counts]
+        axes[2].errorbar(
+            xs,
+            [100 * d.estimate for d in ci],
+            yerr=[
+                [100 * (d.estimate - d.low) for d in ci],
+                [100 * (d.high - d.estimate) for d in ci],
+            ],
+            marker="o",
+            capsize=3,
+            color=colour,
+            label=kind,
+        )
+    axes[2].set_title("pads closed on cloth, per towel kind (uniform meshes)")
+    axes[2].legend(fontsize=8)
     for ax, share, title in zip(
-        axes, ("caught", "gn1"), ("pads closed on cloth", "GN = 1"), strict=True
+        axes[:2], ("caught", "gn1"), ("pads closed on cloth", "GN = 1"), strict=True
     ):
         for p, colour in zip(PLANNERS, ("tab:blue", "tab:orange"), strict=True):
             xs = [c["grasp_spacing_mm"] for c in uniform.values()]
@@ -1047,8 +1068,9 @@ def figure(s: dict, path: Path) -> None:
                     color=colour,
                     mfc="none",
                 )
-        ax.set_xlabel("cloth spacing where the pads close (mm)")
         ax.set_title(title)
+    for ax in axes:
+        ax.set_xlabel("cloth spacing where the pads close (mm)")
         ax.invert_xaxis()
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("share of tries (%)")
