@@ -53,15 +53,54 @@ def test_a_spot_check_that_agrees_whatever_comes_names_the_reference_early(tmp_p
     assert s["agreements"][f"{REF} vs {SPOT}"]["settled"]["verdict"] == "agrees"
 
 
-def test_an_open_verdict_or_too_many_piles_left_decides_nothing(tmp_path):
+def test_an_open_verdict_or_a_rule_with_too_many_outcomes_decides_nothing(tmp_path, monkeypatch):
     same = _rows(REF, CONVERGED, 30, 40, seed=2)
-    spot = [r for r in _rows(SPOT, CONVERGED, 30, 300, seed=2) if r["seed"] < 5022]
-    assert cs.settled(spot, same)["verdict"] is None  # 8 left: more than MAX_LEFT
-    assert len(cs.settled(spot, same)["left"]) > cs.MAX_LEFT
+    spot = _rows(SPOT, CONVERGED, 30, 300, seed=2)
+    assert cs.settled(spot[:44], same)["verdict"] is None  # 8 piles left: still open
+    assert cs.settled(spot[:52], same)["verdict"] == "agrees"  # 4 left: settled
+    monkeypatch.setattr(cs, "MAX_OUTCOMES", 1)  # every rule left open
+    assert cs.settled(spot[:52], same)["verdict"] is None
+    assert all(holds == set() for holds in cs.rule_outcomes(spot[:52], same).values())
     assert cs.settled(same, same) is None  # nothing left: the agreement is the verdict
     # too few tries for the issue's spot check (20): not settled, whatever it says
+    monkeypatch.undo()
     _write(tmp_path, same, spot[:18])
     assert bc.summary(tmp_path)["reference"] is None
+
+
+def _interval(check: dict) -> tuple:
+    return tuple(check["difference"].values())
+
+
+def test_counting_outcomes_per_group_of_alike_piles_is_trying_every_assignment():
+    """A rule's value depends on how many of the alike piles take each outcome, not on
+    which: the counts give every difference (and interval) that every assignment of
+    outcomes to the piles gives."""
+    rng = np.random.default_rng(11)
+    for trial in range(4):
+        shares = {p: float(rng.uniform(0.2, 0.7)) for p in bc.PLANNERS}
+        candidate = _rows(REF, shares, 16, 40, seed=trial)
+        spot = _rows(SPOT, shares, 16, 300, seed=50 + trial)[: 2 * 13]  # 3 piles left
+        left = cs.remaining(spot, candidate)
+        pile_of = {r["seed"]: r for r in candidate}
+        for p in bc.PLANNERS:
+            for share in ("caught", "gn1"):
+                every = set()
+                for o in itertools.product((None, False, True), repeat=len(left)):
+                    tried = [(s, h) for s, h in zip(left, o, strict=True) if h is not None]
+                    extra = [cs._row(pile_of[s], p, h) for s, h in tried]
+                    every.add(_interval(bc.share_check(spot + extra, candidate, p, share)))
+                counted = cs._share_rule(spot, candidate, left, p, share, value=_interval)
+                assert counted == every, (trial, p, share)
+        for key, values in (("towel", bc.KINDS), ("scene", bc.SCENES)):
+            for value in values:
+                kind = [s for s in left if str(pile_of[s][key]) == value]
+                every = set()
+                for o in itertools.product((None, 0, 1, 2), repeat=len(kind)):
+                    extra = cs._kind_rows(pile_of, list(zip(kind, o, strict=True)))
+                    every.add(_interval(bc.kind_check(spot + extra, candidate, key, value)))
+                counted = cs._kind_rule(spot, candidate, left, key, value, value=_interval)
+                assert counted == every, (trial, key, value)
 
 
 def test_a_settled_verdict_is_the_verdict_of_every_completion():
@@ -124,11 +163,14 @@ def test_every_outcome_is_tried_because_a_rule_need_not_be_monotone():
 def test_a_spot_check_run_until_settled_stops_once_nothing_left_could_change_it(
     tmp_path, monkeypatch, capsys
 ):
-    candidate = _rows(REF, {"highest_point": 0.0, "convex_wrinkle": 0.0}, 30, 40)
-    spot = _rows(SPOT, CONVERGED, 30, 300, seed=2)
-    for r in spot:  # the towels caught at the spot check's mesh, never at the candidate's
-        r["caught"], r["gn"] = r["towel"] == "towel", int(r["towel"] == "towel")
-    _write(tmp_path, candidate, spot[:44])  # 22 of its 30 piles: 8 left, still open
+    candidate = _rows(REF, CONVERGED, 30, 40, seed=2)
+    spot = _rows(SPOT, CONVERGED, 30, 300, seed=2)  # the same draws: it will agree
+    first = bc.SEED0 + 22
+    _write(tmp_path, candidate, spot[: 2 * 22])  # 22 of its 30 piles: still open
+    settles = next(
+        k for k in range(22, 31) if (cs.settled(spot[: 2 * k], candidate) or {}).get("verdict")
+    )
+    assert 22 < settles < 30
     ran = []
 
     def pile_rows(c, seed, *args, checkpoint):
@@ -138,9 +180,7 @@ def test_a_spot_check_run_until_settled_stops_once_nothing_left_could_change_it(
     monkeypatch.setattr(bc, "pile_rows", pile_rows)
     condition = bc.CONDITIONS[SPOT]
     assert bc.run_condition(tmp_path, condition, 30, None, until_settled=True)
-    assert ran == [bc.SEED0 + 22, bc.SEED0 + 23]  # settled with 6 left
-    assert "settled: `" in capsys.readouterr().out
-    assert bc.summary(tmp_path)["agreements"][f"{REF} vs {SPOT}"]["settled"]["left"] == [
-        bc.SEED0 + j for j in range(24, 30)
-    ]
-    assert bc.run_condition(tmp_path, condition, 30, None) and len(ran) == 8  # without: all
+    assert ran == list(range(first, bc.SEED0 + settles))  # no pile once it settled
+    assert f"settled: `{REF}` agrees with it" in capsys.readouterr().out
+    assert bc.summary(tmp_path)["reference"] == REF
+    assert bc.run_condition(tmp_path, condition, 30, None) and len(ran) == 30 - 22  # without
