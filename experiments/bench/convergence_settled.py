@@ -3,7 +3,7 @@
 ``towelsim bench convergence`` names a reference only from the spot check (the finest uniform
 mesh) against the next coarser mesh. The spot check is the dearest condition by far: at 1 cm
 a pile took up to 2 hours to drop and try on this machine. Often its verdict stops depending on
-piles still to come long before they are tried. This module says when.
+the piles still to come long before they are tried. This module says when.
 
 The spot check's remaining piles are those the coarser condition ran and the spot check has
 not. Each rule of :func:`~towelsim.experiments.bench.bench_convergence.agreement` is tried
