@@ -133,7 +133,7 @@ def _groups(seeds: list[int], alike) -> list[list[int]]:
     return list(by.values())
 
 
-def _holds(groups: list[list[int]], states: tuple, rule) -> set[bool]:
+def _holds(groups: list[list[int]], states: tuple, rule) -> set:
     """The values ``rule(outcome)`` takes over every count of ``states`` in each group
     (``outcome``: (seed, state) pairs); empty if there are more than :data:`MAX_OUTCOMES`."""
     counts = math.prod(math.comb(len(g) + len(states) - 1, len(states) - 1) for g in groups)
