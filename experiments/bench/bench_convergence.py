@@ -109,6 +109,8 @@ SPOT_CHECK = (
 )
 #: the spot check's piles as first planned (its verdict on them is reported)
 SPOT_CHECK_FIRST = 10
+#: the tries a spot check needs before its verdict may decide (the issue's 20)
+SPOT_CHECK_MIN_TRIES = len(PLANNERS) * SPOT_CHECK_FIRST
 #: the 1 cm spot check and the mesh it checks (its verdict on its first piles is reported)
 FIRST_SPOT, FIRST_CANDIDATE = "uniform_10mm", "uniform_15mm"
 #: the 7.5 mm condition: added on 2026-12-24 (sixth session) once 1.5 cm was found not to
@@ -378,6 +380,14 @@ def _log_lines(out: Path) -> list[dict]:
     return lines
 
 
+def by_condition(rows: list[dict]) -> dict[str, list[dict]]:
+    """``rows`` grouped by their condition, in order."""
+    by_name: dict[str, list[dict]] = {}
+    for r in rows:
+        by_name.setdefault(r["condition"], []).append(r)
+    return by_name
+
+
 def read_rows(out: Path) -> list[dict]:
     """Every try of every condition's log in ``out`` (plain or packed)."""
     return [r for r in _log_lines(out) if "not_droppable" not in r]
@@ -460,14 +470,10 @@ def settled_pair(out: Path, name: str) -> str | None:
     if name not in ladder[:-1]:
         return None
     coarser = ladder[ladder.index(name) + 1]
-    by_name: dict[str, list[dict]] = {}
-    for r in read_rows(out):
-        by_name.setdefault(r["condition"], []).append(r)
-    check = _settled_check(by_name, name, coarser)
+    check = _settled_check(by_condition(read_rows(out)), name, coarser)
     if check is None:
         return None
-    verdict = "agrees" if check["agrees"] else "does not agree"
-    return f"settled: `{coarser}` {verdict} with it"
+    return f"settled: `{coarser}` {check['settled']['verdict']} with it"
 
 
 # -- the report --------------------------------------------------------------------------------
@@ -607,7 +613,7 @@ def kind_check(rows_a: list[dict], rows_b: list[dict], key: str, value: str) -> 
 
     seeds = sorted({r["seed"] for r in rows_a} & {r["seed"] for r in rows_b})
     pile_of = {r["seed"]: r for r in rows_a}
-    caught_a, caught_b = _caught_per_pile(rows_a), _caught_per_pile(rows_b)
+    caught_a, caught_b = caught_per_pile(rows_a), caught_per_pile(rows_b)
     kind = [s for s in seeds if str(pile_of[s][key]) == value]
     ca = [caught_a[s] for s in kind]
     cb = [caught_b[s] for s in kind]
@@ -618,7 +624,7 @@ def kind_check(rows_a: list[dict], rows_b: list[dict], key: str, value: str) -> 
     return {"difference": d.to_dict(), "agrees": ok, "piles": len(kind)}
 
 
-def _caught_per_pile(rows: list[dict]) -> dict[int, tuple[int, int]]:
+def caught_per_pile(rows: list[dict]) -> dict[int, tuple[int, int]]:
     """Per pile (seed): (tries that caught cloth, tries), both planners."""
     out: dict[int, tuple[int, int]] = {}
     for r in rows:
@@ -697,7 +703,7 @@ def _settled_check(by_name: dict[str, list[dict]], spot: str, candidate: str) ->
     while it is open, while the candidate has fewer than :data:`MIN_TRIES` tries, or while
     ``spot`` has fewer than the issue's 20 for a spot check."""
     rows_spot, rows_candidate = by_name.get(spot, []), by_name.get(candidate, [])
-    if len(rows_candidate) < MIN_TRIES or len(rows_spot) < len(PLANNERS) * SPOT_CHECK_FIRST:
+    if len(rows_candidate) < MIN_TRIES or len(rows_spot) < SPOT_CHECK_MIN_TRIES:
         return None
     verdict = convergence_settled.settled(rows_spot, rows_candidate)
     if verdict is None or verdict["verdict"] is None:
@@ -711,9 +717,7 @@ def _settled_check(by_name: dict[str, list[dict]], spot: str, candidate: str) ->
 def summary(out: Path, protocol_run: str | None = None) -> dict:
     """The JSON of the benchmark, from every log in ``out``."""
     rows = read_rows(out)
-    by_name: dict[str, list[dict]] = {}
-    for r in rows:
-        by_name.setdefault(r["condition"], []).append(r)
+    by_name = by_condition(rows)
     timed = convergence_cost.one_run(out, rows)
     reference, default, checks, basis = choose(by_name, timed)
     conditions = {n: condition_stats(by_name[n]) for n in sorted(by_name, key=_order)}
@@ -746,8 +750,8 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
             "with the finer spot check (none while either is unfinished, unless the spot "
-            "check has >= 20 tries and its verdict is settled: the same whatever its "
-            "remaining piles give); default: the "
+            f"check has >= {SPOT_CHECK_MIN_TRIES} tries and its verdict is settled: the same "
+            "whatever its remaining piles give); default: the "
             "cheapest condition (median cost of a try, its share of its pile's drop included; "
             "timed in one run, --cost, when that run has every candidate that could be the "
             "cheapest, else the campaign's) "
@@ -1044,7 +1048,6 @@ def figure(s: dict, path: Path) -> None:
         axes[:2], ("caught", "gn1"), ("pads closed on cloth", "GN = 1"), strict=True
     ):
         for p, colour in zip(PLANNERS, ("tab:blue", "tab:orange"), strict=True):
-            xs = [c["grasp_spacing_mm"] for c in uniform.values()]
             ci = [c["planners"][p][f"{share}_ci"] for c in uniform.values()]
             est = [100 * (d["estimate"] or 0) for d in ci]
             err = [

@@ -56,14 +56,12 @@ def one_run(out: Path, campaign: list[dict]) -> dict | None:
     a try, its pile's share included (``try_costs``), over the piles every condition timed
     ran, and how many of its tries had the outcome (GN, caught) of the same try in
     ``campaign``."""
-    from towelsim.experiments.bench.bench_convergence import read_rows, try_costs
+    from towelsim.experiments.bench.bench_convergence import by_condition, read_rows, try_costs
 
     rows = read_rows(cost_dir(out))
     if not rows:
         return None
-    by_name: dict[str, list[dict]] = {}
-    for r in rows:
-        by_name.setdefault(r["condition"], []).append(r)
+    by_name = by_condition(rows)
     seeds = set.intersection(*({r["seed"] for r in v} for v in by_name.values()))
     conditions = {}
     for name, v in sorted(by_name.items()):

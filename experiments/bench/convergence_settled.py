@@ -108,10 +108,10 @@ def _share_rule(spot_rows, coarser_rows, left, planner: str, share: str, value=N
 def _kind_rule(spot_rows, coarser_rows, left, key: str, kind_value: str, value=None) -> set:
     """:func:`rule_outcomes` for one towel kind's or scene's caught share: the piles of that
     kind alike when the coarser condition caught cloth as often on them."""
-    from towelsim.experiments.bench.bench_convergence import _caught_per_pile, kind_check
+    from towelsim.experiments.bench.bench_convergence import caught_per_pile, kind_check
 
     pile_of = {r["seed"]: r for r in coarser_rows}
-    caught = _caught_per_pile(coarser_rows)
+    caught = caught_per_pile(coarser_rows)
     kind = [s for s in left if str(pile_of[s][key]) == kind_value]
 
     def rule(outcome) -> bool:

@@ -86,7 +86,7 @@ def exact_kind_rejects(rows_a: list, rows_b: list, towel: str) -> bool:
 
     from towelsim.reporting.stats import paired_permutation_p
 
-    ca, cb = bc._caught_per_pile(rows_a), bc._caught_per_pile(rows_b)
+    ca, cb = bc.caught_per_pile(rows_a), bc.caught_per_pile(rows_b)
     kind = sorted({r["seed"] for r in rows_a if r["towel"] == towel})
     counts = [ca[s] + cb[s] for s in kind]
     p = paired_permutation_p(*zip(*counts, strict=True))
