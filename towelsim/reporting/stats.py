@@ -84,6 +84,14 @@ def wilson(successes: int, tries: int, z: float = Z95) -> Interval:
     return Interval(p, min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half)))
 
 
+def _per_pile(who: str, *counts) -> tuple[np.ndarray, ...]:
+    """The four per-pile sequences of a paired comparison as float arrays, checked."""
+    arrays = tuple(np.asarray(v, dtype=float) for v in counts)
+    if len({a.shape for a in arrays}) != 1 or arrays[0].ndim != 1:
+        raise ConfigError(f"{who} needs four equally long per-pile sequences")
+    return arrays
+
+
 def paired_difference(a_successes, a_tries, b_successes, b_tries, level: float = 0.95) -> Interval:
     """Rate of B minus rate of A, both pooled over the same piles, paired by pile.
 
@@ -94,11 +102,7 @@ def paired_difference(a_successes, a_tries, b_successes, b_tries, level: float =
         b_tries: one entry per pile.
         level: confidence level of the interval.
     """
-    sa, na, sb, nb = (
-        np.asarray(v, dtype=float) for v in (a_successes, a_tries, b_successes, b_tries)
-    )
-    if not sa.shape == na.shape == sb.shape == nb.shape or sa.ndim != 1:
-        raise ConfigError("paired_difference needs four equally long per-pile sequences")
+    sa, na, sb, nb = _per_pile("paired_difference", a_successes, a_tries, b_successes, b_tries)
     if na.sum() == 0 or nb.sum() == 0:
         return Interval(math.nan, math.nan, math.nan)
     pa, pb = sa.sum() / na.sum(), sb.sum() / nb.sum()
@@ -129,11 +133,7 @@ def paired_permutation_p(a_successes, a_tries, b_successes, b_tries) -> float:
     drawn, so the answer is deterministic. Returns 1.0 when no pile differs, and NaN when
     either side has no tries.
     """
-    sa, na, sb, nb = (
-        np.asarray(v, dtype=float) for v in (a_successes, a_tries, b_successes, b_tries)
-    )
-    if not sa.shape == na.shape == sb.shape == nb.shape or sa.ndim != 1:
-        raise ConfigError("paired_permutation_p needs four equally long per-pile sequences")
+    sa, na, sb, nb = _per_pile("paired_permutation_p", a_successes, a_tries, b_successes, b_tries)
     if na.sum() == 0 or nb.sum() == 0:
         return math.nan
     differ = (sa != sb) | (na != nb)
