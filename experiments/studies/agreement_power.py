@@ -109,7 +109,7 @@ def study(rates: dict, piles: int, draws: int, shift, seed: int, towel: str) -> 
             for p in bc.PLANNERS
             for share in ("caught", "gn1")
         )
-        kind_t += not bc.kind_check(a, b, "towel", towel)["agrees"]
+        kind_t += not check["kinds"][f"towel={towel}"]["agrees"]
         kind_exact += exact_kind_rejects(a, b, towel)
     return {
         "shift": list(shift) if shift else None,
