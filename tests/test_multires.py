@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -318,3 +319,38 @@ def test_an_intersection_free_relaxation_is_under_the_drops_iteration_budget(pil
         patch.abandon()
         monkeypatch.undo()
         pile.restore(snapshot)
+
+
+def test_a_fine_patch_on_corrected_cloth_is_corrected_per_triangle_size(monkeypatch):
+    from towelsim.presets import get_preset
+    from towelsim.sim import bending
+
+    cfg = get_preset("coarse").scene_config(
+        scene="table", towel="square_towel", num_towels=1, seed=3, robot=True
+    )
+    scene = make_pile(dataclasses.replace(cfg, bending_correction=True))
+    calls = []
+    real = bending.correct_model
+
+    def spy(model, flexes, kind):
+        out = real(model, flexes, kind)
+        calls.append((model, out))
+        return out
+
+    monkeypatch.setattr(bending, "correct_model", spy)
+    patch = _patch(scene, relax_time=0.0)
+    record = patch.begin(_top(scene), [0.0, 0.0, -1.0])
+    try:
+        assert record["fallback"] is None
+        ((model, factors),) = calls  # the fine model, once
+        assert model is scene.model
+        fine = factors[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_FLEX, "towel0_fine")]
+        coarse = bending.uniform_rigidity_factor(scene.kind, cfg.mesh_spacing)
+        grasp = bending.uniform_rigidity_factor(scene.kind, patch.cfg.spacing)
+        finest = bending.uniform_rigidity_factor(scene.kind, 0.5 * patch.cfg.spacing)
+        # the coarse cloth kept its factor, the grasp-scale triangles (legs of at most the
+        # patch's spacing) the smaller ones of their sizes
+        assert fine.max() == pytest.approx(coarse)
+        assert finest <= fine.min() <= grasp < coarse
+    finally:
+        patch.abandon()

@@ -268,6 +268,10 @@ def test_the_top_layer_is_meshed_at_its_own_spacing():
     from towelsim.sim.scene import _config_text
 
     assert "top_layer" not in _config_text(dataclasses.replace(cfg, top_layer=None))
+    assert "bending_correction" not in _config_text(dataclasses.replace(cfg, top_layer=None))
+    assert "bending_correction=True" in _config_text(
+        dataclasses.replace(cfg, bending_correction=True)
+    )
 
 
 def test_a_towel_that_fits_the_basket_under_no_yaw_is_crumpled_again_not_crushed():

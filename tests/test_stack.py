@@ -170,8 +170,10 @@ def test_a_state_saved_before_the_arm_setting_keeps_its_signature():
     from towelsim.sim.scene import SceneConfig, _config_text
 
     assert "arm=" not in _config_text(SceneConfig())
-    plain = repr(SceneConfig()).replace(", arm=None, hang=None, top_layer=None)", ")")
-    assert _config_text(SceneConfig()) == plain  # and hang and top_layer (later still)
+    plain = repr(SceneConfig()).replace(
+        ", arm=None, hang=None, top_layer=None, bending_correction=False)", ")"
+    )
+    assert _config_text(SceneConfig()) == plain  # and hang, top_layer, bending_correction
     assert "arm=RobotConfig" in _config_text(SceneConfig(arm=robot_config("basket")))
 
 

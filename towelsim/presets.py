@@ -55,6 +55,7 @@ class Preset:
     pick: PickConfig = dataclasses.field(default_factory=PickConfig)
     mesh_spacing: float = 0.03
     top_layer: TopLayer | None = None
+    bending_correction: bool = False
     generator: str = "predeform"
     description: str = ""
 
@@ -64,6 +65,7 @@ class Preset:
         towel, num_towels, seed, robot, ...)."""
         kwargs.setdefault("mesh_spacing", self.mesh_spacing)
         kwargs.setdefault("top_layer", self.top_layer)
+        kwargs.setdefault("bending_correction", self.bending_correction)
         kwargs.setdefault("hang", hang_config(generator or self.generator))
         return SceneConfig(physics=self.physics, settle=self.settle, **kwargs)
 
@@ -114,12 +116,18 @@ MULTIRES = dataclasses.replace(
 
 
 def mesh_preset(
-    pile_mm: float, grasp_mm: float | None = None, top_mm: float | None = None
+    pile_mm: float,
+    grasp_mm: float | None = None,
+    top_mm: float | None = None,
+    bending_correction: bool = False,
 ) -> Preset:
     """``fast``'s physics on another towel mesh: the pile dropped on a ``pile_mm`` mm mesh,
     its top towel on ``top_mm`` (``None``: the same), and the cloth near each grasp
-    re-meshed to ``grasp_mm`` (``None``: not re-meshed, a uniform mesh). Named as the
-    convergence benchmark's condition it is: ``uniform_15mm``, ``multires_50_10_top15``."""
+    re-meshed to ``grasp_mm`` (``None``: not re-meshed, a uniform mesh); with
+    ``bending_correction``, the cloth's bending corrected per triangle size
+    (``towelsim.sim.bending``; the name ends in ``_bc``). Named as the convergence
+    benchmark's condition it is: ``uniform_15mm``, ``multires_50_10_top15``,
+    ``uniform_15mm_bc``."""
     refine = None if grasp_mm is None else RefineConfig(spacing=grasp_mm / 1000)
     top = None if top_mm is None else TopLayer(towels=1, spacing=top_mm / 1000)
     if refine is None:
@@ -133,11 +141,15 @@ def mesh_preset(
             + f"; the cloth near each grasp re-meshed to {grasp_mm / 10:g} cm (radius "
             f"{refine.radius * 100:g} cm) from the approach to the end of the lift"
         )
+    if bending_correction:
+        name += "_bc"
+        text += ", its bending corrected per triangle size (towelsim.sim.bending)"
     return dataclasses.replace(
         FAST,
         name=name,
         mesh_spacing=pile_mm / 1000,
         top_layer=top,
+        bending_correction=bending_correction,
         pick=dataclasses.replace(FAST.pick, refine=refine),
         description=text + " (a condition of `towelsim bench convergence`)",
     )
@@ -158,6 +170,14 @@ MESH_PRESETS: tuple[Preset, ...] = (
     mesh_preset(30, 10),
     mesh_preset(50, 15),
     mesh_preset(50, 10, top_mm=15),
+    # the same cloths with the bending correction (towelsim.sim.bending): a ladder of its own
+    mesh_preset(50, bending_correction=True),
+    mesh_preset(30, bending_correction=True),
+    mesh_preset(20, bending_correction=True),
+    mesh_preset(15, bending_correction=True),
+    mesh_preset(10, bending_correction=True),
+    mesh_preset(50, 15, bending_correction=True),
+    mesh_preset(50, 10, bending_correction=True),
 )
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE, MULTIRES, *MESH_PRESETS)}

@@ -117,6 +117,13 @@ FIRST_SPOT, FIRST_CANDIDATE = "uniform_10mm", "uniform_15mm"
 #: agree with 1 cm, to say whether 1 cm is converged; planned at 30 piles like every other
 #: condition, and decided early once its verdict is settled (``convergence_settled``)
 SPOT_CHECK_2 = "the second spot check: a uniform 7.5 mm mesh, 30 piles (60 tries)"
+#: the corrected cloth's ladder (added on 2026-12-24, seventh session, before any of its
+#: tries): 5, 3, 2 and 1.5 cm and a 1 cm spot check, 30 piles each, the spot check decided
+#: early once settled
+SPOT_CHECK_BC = (
+    "the corrected cloth's spot check: a uniform 1 cm mesh with the bending correction, "
+    "30 piles (60 tries), decided once its verdict is settled"
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,6 +169,13 @@ class Condition:
         return self.refine is None
 
     @property
+    def cloth(self) -> str:
+        """Which cloth model: ``"corrected"`` where its bending is corrected per triangle
+        size (``towelsim.sim.bending``, the ``_bc`` conditions), else ``"plain"``. Each
+        cloth has its own ladder of uniform meshes, spot check and reference."""
+        return "corrected" if self.preset().bending_correction else "plain"
+
+    @property
     def whole_pile(self) -> bool:
         """Whether every towel of a pile is meshed alike, whatever its place. A condition
         whose top towel is meshed apart (``top_layer``) is measured here on a pile's first
@@ -186,14 +200,27 @@ CONDITIONS: dict[str, Condition] = {
         Condition("multires_30_10"),
         Condition("multires_50_15"),
         Condition("multires_50_10_top15"),
+        Condition("uniform_50mm_bc"),
+        Condition("uniform_30mm_bc"),
+        Condition("uniform_20mm_bc"),
+        Condition("uniform_15mm_bc"),
+        Condition("uniform_10mm_bc", what=SPOT_CHECK_BC),
+        Condition("multires_50_15_bc"),
+        Condition("multires_50_10_bc"),
     )
 }
 
+#: the cloth models, each with its own ladder (:attr:`Condition.cloth`), in the order the
+#: report shows them
+CLOTHS = ("plain", "corrected")
 
-def uniform_ladder() -> list[str]:
-    """The uniform conditions, finest first: the spot check, the mesh it rules on, and so
-    on down to the coarsest."""
-    return sorted((n for n in CONDITIONS if CONDITIONS[n].uniform), key=_spacing)
+
+def uniform_ladder(cloth: str = "plain") -> list[str]:
+    """The uniform conditions of one cloth model (:data:`CLOTHS`), finest first: the spot
+    check, the mesh it rules on, and so on down to the coarsest."""
+    return sorted(
+        (n for n, c in CONDITIONS.items() if c.uniform and c.cloth == cloth), key=_spacing
+    )
 
 
 def pile_at(j: int) -> tuple[int, int, str, str]:
@@ -466,7 +493,9 @@ def run_condition(
 def settled_pair(out: Path, name: str) -> str | None:
     """If uniform condition ``name`` is unfinished and its verdict on the next coarser
     uniform mesh is settled (:func:`_settled_check`), that verdict in words; else None."""
-    ladder = uniform_ladder()
+    if name not in CONDITIONS:
+        return None
+    ladder = uniform_ladder(CONDITIONS[name].cloth)
     if name not in ladder[:-1]:
         return None
     coarser = ladder[ladder.index(name) + 1]

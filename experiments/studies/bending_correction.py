@@ -17,6 +17,11 @@ success rate, and nothing here changes the towels the benchmark uses.
 * **The check.** The drape coefficient of the plain and of the corrected cloth at each
   spacing. A correction that only undoes the cantilever's discretisation error should
   leave the drape as mesh-independent as it was, or make it more so.
+* **The scenes' correction.** :mod:`towelsim.sim.bending` holds the ``towel`` rows'
+  correction as a function of the cells spanning the overhang (``cells``) and applies it
+  per triangle of size ``sqrt(2 A)``; the cantilever (on square cells, as a towel's grid
+  has them, the strip as wide as the nearest whole number of cells to 25 mm) and the drape
+  are read once more with it (``module_ratio``, ``drape_module``), on the cited cloth.
 
     python -m towelsim.experiments.studies.bending_correction --json OUT.json
 """
@@ -29,22 +34,27 @@ import json
 from pathlib import Path
 
 #: the spacings tried (m)
-SPACINGS = (0.05, 0.03, 0.02, 0.015, 0.01, 0.0075)
+SPACINGS = (0.05, 0.03, 0.02, 0.015, 0.01, 0.0075, 0.005)
 #: the cantilever must read the cited bending length within this share
 TOLERANCE = 0.005
 #: the most fixed-point iterations
 MAX_ITERATIONS = 12
 
 
-def read_ratio(kind, spacing: float, c_in: float | None = None) -> float:
+def read_ratio(kind, spacing: float, c_in: float | None = None, corrected: bool = False) -> float:
     """c read / c cited by the cantilever at ``spacing``, the cloth given ``c_in`` (None:
-    the cited value), the overhang the cited ``2 c``."""
+    the cited value), the overhang the cited ``2 c``; ``corrected``: the cited cloth with
+    the scenes' bending correction (:mod:`towelsim.sim.bending`) instead."""
     from towelsim.sim.material_tests import CantileverConfig, cantilever_test
 
     cloth = kind if c_in is None else dataclasses.replace(kind, bending_length=c_in)
-    r = cantilever_test(
-        cloth, overhang=2.0 * kind.bending_length, config=CantileverConfig(spacing=spacing)
-    )
+    overhang = 2.0 * kind.bending_length
+    config = CantileverConfig(spacing=spacing)
+    if corrected:  # on square cells, as a towel's grid has them: the correction reads their size
+        along = overhang / max(1, round(overhang / spacing))
+        width = along * max(1, round(config.width / along))
+        config = CantileverConfig(spacing=along, width=width, bending_correction=True)
+    r = cantilever_test(cloth, overhang=overhang, config=config)
     if not r.settled:
         raise SystemExit(
             f"bending_correction: the cantilever did not settle ({kind.name}, {spacing})"
@@ -73,12 +83,13 @@ def correction(kind, spacing: float) -> dict:
     }
 
 
-def drape(kind, spacing: float, c_in: float | None = None) -> float:
-    """The drape coefficient of the cloth (given ``c_in``, None: the cited) at ``spacing``."""
+def drape(kind, spacing: float, c_in: float | None = None, corrected: bool = False) -> float:
+    """The drape coefficient of the cloth (given ``c_in``, None: the cited) at ``spacing``;
+    ``corrected``: the cited cloth under the scenes' bending correction."""
     from towelsim.sim.drape import drape_test
 
     cloth = kind if c_in is None else dataclasses.replace(kind, bending_length=c_in)
-    return drape_test(cloth, mesh_spacing=spacing).drape_coefficient
+    return drape_test(cloth, mesh_spacing=spacing, bending_correction=corrected).drape_coefficient
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,23 +104,28 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("bending_correction: every spacing must be positive (mm)")
     rows = []
     print(
-        "| kind | spacing | c read, plain | rigidity × | c read, corrected | drape, plain | "
-        "drape, corrected |"
+        "| kind | spacing | cells of 2c | c read, plain | rigidity × | c read, corrected | "
+        "c read, towelsim.sim.bending | drape, plain | drape, corrected | "
+        "drape, towelsim.sim.bending |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for kind in (TOWEL, SQUARE_TOWEL):
         for mm in args.spacings:
             h = mm / 1000
             row = correction(kind, h)
+            row["cells"] = max(1, round(2.0 * kind.bending_length / h))
+            row["module_ratio"] = round(read_ratio(kind, h, corrected=True), 4)
             if not args.no_drape:
                 row["drape_plain"] = round(drape(kind, h), 3)
                 c_in = row["c_in_over_cited"] * kind.bending_length
                 row["drape_corrected"] = round(drape(kind, h, c_in), 3)
+                row["drape_module"] = round(drape(kind, h, corrected=True), 3)
             rows.append(row)
             print(
-                f"| {kind.name} | {mm:g} mm | {row['plain_ratio']:.3f} | "
+                f"| {kind.name} | {mm:g} mm | {row['cells']} | {row['plain_ratio']:.3f} | "
                 f"{row['rigidity_factor']:.2f} | {row['corrected_ratio']:.3f} | "
-                f"{row.get('drape_plain', '–')} | {row.get('drape_corrected', '–')} |",
+                f"{row['module_ratio']:.3f} | {row.get('drape_plain', '–')} | "
+                f"{row.get('drape_corrected', '–')} | {row.get('drape_module', '–')} |",
                 flush=True,
             )
     if args.json is not None:

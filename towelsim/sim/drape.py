@@ -84,6 +84,7 @@ import mujoco
 import numpy as np
 
 from towelsim.errors import ConfigError
+from towelsim.sim import bending
 from towelsim.sim.scene import PhysicsConfig, _write_options
 from towelsim.sim.towels import GRAVITY, TowelKind
 
@@ -406,14 +407,19 @@ def drape_test(
     mesh_spacing: float = 0.03,
     physics: PhysicsConfig | None = None,
     cfg: DrapeConfig | None = None,
+    bending_correction: bool = False,
 ) -> DrapeResult:
-    """Simulate the BS 5058 / ISO 9073-9 drape test on ``kind``'s cloth at ``mesh_spacing``."""
+    """Simulate the BS 5058 / ISO 9073-9 drape test on ``kind``'s cloth at ``mesh_spacing``
+    (``bending_correction``: its bending corrected per triangle size, as a scene's with
+    ``SceneConfig.bending_correction``, :mod:`towelsim.sim.bending`)."""
     cfg = cfg or DrapeConfig()
     cfg.validate()
     physics = physics or PhysicsConfig()
     t0 = time.perf_counter()
     mesh = specimen_mesh(cfg.specimen_diameter, cfg.disc_diameter, mesh_spacing)
     model = build_spec(kind, mesh, physics, cfg).compile()
+    if bending_correction:
+        bending.correct_model(model, [0], kind)
     data = mujoco.MjData(model)
     bodies = _start(model, data, mesh, cfg)
     settled = _settle(model, data, cfg)

@@ -30,6 +30,7 @@ import math
 import mujoco
 import numpy as np
 
+from towelsim.sim import bending
 from towelsim.sim.towels import GRAVITY, TowelKind
 
 #: The D1388 tip angle, in degrees: the chord angle of the elastica at ``L = 2c``.
@@ -56,6 +57,8 @@ class CantileverConfig:
         min_time: simulated seconds before the rest test starts.
         max_time: simulated seconds after which the test gives up.
         bending_yield_strain: MuJoCo's shell bending yield strain (0: purely elastic).
+        bending_correction: the strip's bending corrected per triangle size, as a scene's
+            with ``SceneConfig.bending_correction`` (:mod:`towelsim.sim.bending`).
     """
 
     width: float = 0.025
@@ -67,6 +70,7 @@ class CantileverConfig:
     min_time: float = 0.5
     max_time: float = 20.0
     bending_yield_strain: float = 0.0
+    bending_correction: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,6 +185,8 @@ def _build_strip(kind: TowelKind, overhang: float, cfg: CantileverConfig) -> _St
     _set_cloth(flex, kind, cfg)
     _lump_and_pin(spec, kind, (nx, ny), (hx, hy), cfg)
     model = spec.compile()
+    if cfg.bending_correction:
+        bending.correct_model(model, [0], kind)
     return _index(model, (nx, ny), (hx, hy), cfg, (along, across))
 
 

@@ -79,4 +79,6 @@ def _config(scene) -> dict:
         "seed": c.seed,
         "mesh_spacing": c.mesh_spacing,
         "robot": bool(c.robot),
-    } | ({} if c.top_layer is None else {"top_layer": dataclasses.asdict(c.top_layer)})
+    } | ({} if c.top_layer is None else {"top_layer": dataclasses.asdict(c.top_layer)}) | (
+        {"bending_correction": True} if c.bending_correction else {}
+    )

@@ -31,6 +31,7 @@ import numpy as np
 
 from towelsim.assets import asset_path
 from towelsim.errors import ConfigError, install_hint
+from towelsim.sim import bending
 from towelsim.sim.crumple import CrumpleConfig, crumple, yaw_rotation
 from towelsim.sim.hang import HangConfig, Hanger, hanging_start
 from towelsim.sim.layouts import Layout, get_layout
@@ -170,6 +171,10 @@ class SceneConfig:
             then held by a seeded vertex and hung to rest (``towelsim.sim.hang``).
         top_layer: the last towels dropped meshed at another spacing (:class:`TopLayer`);
             ``None``: every towel at ``mesh_spacing``.
+        bending_correction: stiffen each cloth triangle's bending by the factor that makes
+            the simulated D1388 cantilever read the cited bending length on a mesh of its
+            size (:mod:`towelsim.sim.bending`); ``False``: the plain CR₁ bending, whose
+            stiffness falls with the mesh spacing.
     """
 
     scene: str = "basket"
@@ -185,6 +190,7 @@ class SceneConfig:
     arm: Any = None
     hang: HangConfig | None = None
     top_layer: TopLayer | None = None
+    bending_correction: bool = False
 
     def spacing_of(self, i: int) -> float:
         """The mesh spacing of towel ``i`` (towels drop in index order)."""
@@ -229,6 +235,25 @@ def _set_ipc(model: mujoco.MjModel, flexes: list[int], on: bool) -> None:
         return
     bit = int(mujoco.mjtEnableBit.mjENBL_IPC)
     model.opt.enableflags = (model.opt.enableflags | bit) if on else (model.opt.enableflags & ~bit)
+
+
+def correct_cloth(model: mujoco.MjModel, kind: TowelKind) -> None:
+    """The bending correction (:mod:`towelsim.sim.bending`) on every cloth flex of a
+    freshly compiled scene model (every 2D flex of a scene is a towel of its kind)."""
+    flexes = [f for f in range(model.nflex) if model.flex_dim[f] == 2]
+    bending.correct_model(model, flexes, kind)
+
+
+def _corrected_compile(compile_spec, kind: TowelKind):
+    """``compile_spec`` followed by :func:`correct_cloth`: how a scene with the correction
+    compiles the models derived from its spec (the fine patch's)."""
+
+    def compile_corrected(spec: mujoco.MjSpec) -> mujoco.MjModel:
+        model = compile_spec(spec)
+        correct_cloth(model, kind)
+        return model
+
+    return compile_corrected
 
 
 def towel_name(index: int) -> str:
@@ -376,6 +401,9 @@ class TowelScene:
         self.spec = composed.spec
         self.model = composed.model
         self.compile_spec = composed.compile
+        if cfg.bending_correction:
+            correct_cloth(self.model, self.kind)
+            self.compile_spec = _corrected_compile(composed.compile, self.kind)
         self._compose = composed.compose or compose_towels
         self.data = mujoco.MjData(self.model)
         self.robot = composed.robot
@@ -931,11 +959,16 @@ def settle_pile(
 
 
 def _config_text(cfg: SceneConfig) -> str:
-    """``repr(cfg)`` as saved states record it: ``arm`` and ``hang`` (added after states
-    were first saved) appear only when set, so a state saved before them loads under
-    their defaults."""
+    """``repr(cfg)`` as saved states record it: ``arm``, ``hang``, ``top_layer`` and
+    ``bending_correction`` (added after states were first saved) appear only when set, so
+    a state saved before them loads under their defaults."""
     text = repr(cfg)
-    for suffix in (", top_layer=None)", ", hang=None)", ", arm=None)"):  # added since
+    for suffix in (
+        ", bending_correction=False)",
+        ", top_layer=None)",
+        ", hang=None)",
+        ", arm=None)",
+    ):  # added since
         if text.endswith(suffix):
             text = text[: -len(suffix)] + ")"
     return text
