@@ -72,13 +72,15 @@ def load_geometry(scene, path: str | Path) -> str:
 def _config(scene) -> dict:
     """What a portable pile must match: the scene, towels and mesh (physics may differ)."""
     c = scene.cfg
-    return {
-        "scene": c.scene,
-        "towel": c.towel,
-        "num_towels": c.num_towels,
-        "seed": c.seed,
-        "mesh_spacing": c.mesh_spacing,
-        "robot": bool(c.robot),
-    } | ({} if c.top_layer is None else {"top_layer": dataclasses.asdict(c.top_layer)}) | (
-        {"bending_correction": True} if c.bending_correction else {}
+    return (
+        {
+            "scene": c.scene,
+            "towel": c.towel,
+            "num_towels": c.num_towels,
+            "seed": c.seed,
+            "mesh_spacing": c.mesh_spacing,
+            "robot": bool(c.robot),
+        }
+        | ({} if c.top_layer is None else {"top_layer": dataclasses.asdict(c.top_layer)})
+        | ({"bending_correction": True} if c.bending_correction else {})
     )
