@@ -279,3 +279,50 @@ def test_coarse_meshes_that_agree_name_no_reference_while_finer_ones_are_unfinis
     s = bc.summary(tmp_path)
     assert s["agreements"]["uniform_50mm vs uniform_30mm"]["agrees"]  # reported
     assert s["reference"] is None and s["default"] is None  # but it decides nothing
+
+
+def test_each_cloth_model_has_its_own_ladder_and_the_report_names_the_one_with_a_reference(
+    tmp_path,
+):
+    plain, corrected = bc.uniform_ladder("plain"), bc.uniform_ladder("corrected")
+    assert not set(plain) & set(corrected)
+    assert all(n.endswith("_bc") for n in corrected) and corrected[0] == "uniform_10mm_bc"
+    spot, ref, cheaper = corrected[:3]
+    _write(
+        tmp_path,
+        _rows(REF, CONVERGED, 30, 40, seed=2),
+        _rows(SPOT, {"highest_point": 1.0, "convex_wrinkle": 1.0}, 30, 300, seed=3),
+        _rows(ref, CONVERGED, 30, 40, seed=2),
+        _rows(spot, CONVERGED, 30, 300, seed=2),  # the same draws: they agree
+        _rows(cheaper, CONVERGED, 30, 5, seed=2),
+        _rows("multires_50_10", CONVERGED, 30, 1, seed=2),  # cheapest, but the plain cloth
+    )
+    s = bc.summary(tmp_path)
+    assert s["cloths"]["plain"]["reference"] is None
+    assert s["cloth"] == "corrected" and s["reference"] == ref and s["default"] == cheaper
+    pairs = set(s["agreements"])  # the corrected cloth's: none of them names a plain condition
+    assert f"{ref} vs {spot}" in pairs and all(
+        n.endswith("_bc") for p in pairs for n in p.split(" vs ")
+    )
+    assert s["agreements"] is s["cloths"]["corrected"]["agreements"]
+    bc.write_report(tmp_path, None, None)
+    text = (tmp_path / "summary.md").read_text()
+    assert "## Agreement: the plain cloth" in text and "## Agreement: the corrected cloth" in text
+    assert f"**Reference:** {ref}." in text and f"reference none: `{REF}` does not agree" in text
+
+
+def test_of_two_cloths_with_a_reference_the_coarser_is_named():
+    both = {"plain": {"reference": "uniform_10mm"}, "corrected": {"reference": "uniform_15mm_bc"}}
+    assert bc.top_cloth(both) == "corrected"
+    both["plain"]["reference"] = "uniform_15mm"
+    assert bc.top_cloth(both) == "plain"  # a tie: the first cloth
+    assert bc.top_cloth({"plain": {"reference": None}, "corrected": {"reference": None}}) == "plain"
+
+
+def test_a_spot_check_is_settled_against_its_own_cloths_next_mesh(tmp_path, monkeypatch):
+    asked = []
+    monkeypatch.setattr(bc, "_settled_check", lambda rows, a, b: asked.append((a, b)))
+    for name in ("uniform_10mm_bc", "uniform_7.5mm"):
+        assert bc.settled_pair(tmp_path, name) is None
+    assert asked == [("uniform_10mm_bc", "uniform_15mm_bc"), ("uniform_7.5mm", "uniform_10mm")]
+    assert bc.settled_pair(tmp_path, "uniform_50mm_bc") is None  # the coarsest: nothing below

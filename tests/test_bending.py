@@ -45,9 +45,13 @@ def test_the_table_is_the_studys_and_predicts_the_other_kinds_cells():
         assert towel[n] == pytest.approx(g, abs=1e-4)
     square = [r for r in rows if r["kind"] == "square_towel"]
     assert {cells(r) for r in square} - set(towel)  # cells the table does not hold
+    finest = bending.CANTILEVER_CALIBRATION[-1][0]
     for r in square:  # another cloth (c, weight, thickness): the same function of N
         predicted = float(bending.bending_length_factor(cells(r)))
-        assert predicted == pytest.approx(r["c_in_over_cited"], rel=2e-3)
+        within = 2e-3 if cells(r) <= finest else 6e-3  # interpolated; at first order beyond
+        assert predicted == pytest.approx(r["c_in_over_cited"], rel=within)
+    for r in rows:  # the scenes' correction read by the cantilever: the cited value
+        assert r["module_ratio"] == pytest.approx(1.0, abs=0.006)
 
 
 def test_a_grid_triangles_size_is_its_spacing_and_a_degenerate_one_is_refused():

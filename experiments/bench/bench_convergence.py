@@ -670,10 +670,11 @@ def planned_tries(name: str) -> int:
 
 
 def choose(
-    by_name: dict[str, list[dict]], timed: dict | None = None
+    by_name: dict[str, list[dict]], timed: dict | None = None, cloth: str = "plain"
 ) -> tuple[str | None, str | None, dict, dict | None]:
     """(reference, default, the agreements behind the choice, the costs the default was
-    chosen by); see the module docstring. The costs are those of the timing run ``timed``
+    chosen by) for one cloth model (:data:`CLOTHS`): its own ladder, and defaults among its
+    own conditions; see the module docstring. The costs are those of the timing run ``timed``
     (:func:`convergence_cost.one_run`) if it has every condition that agrees with the
     reference and could be the cheapest (:func:`convergence_cost.costs`), else the
     campaign's.
@@ -684,7 +685,8 @@ def choose(
     agree the coarser is the reference, if not there is none (a finer mesh is needed).
     Until then there is none either, whatever coarser pairs say (they are reported, for
     reading, not for choosing)."""
-    defined = uniform_ladder()
+    defined = uniform_ladder(cloth)
+    by_name = {n: rows for n, rows in by_name.items() if _cloth(n) == cloth}
     checks: dict[str, dict] = {}
     for finer, coarser in zip(defined, defined[1:], strict=False):
         if finer in by_name and coarser in by_name:
@@ -748,7 +750,17 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
     rows = read_rows(out)
     by_name = by_condition(rows)
     timed = convergence_cost.one_run(out, rows)
-    reference, default, checks, basis = choose(by_name, timed)
+    cloths = {}
+    for cloth in CLOTHS:
+        reference, default, checks, basis = choose(by_name, timed, cloth)
+        cloths[cloth] = {
+            "reference": reference,
+            "default": default,
+            "agreements": checks,
+            "default_chosen_by": basis,
+            "provisional": provisional(by_name, cloth),
+        }
+    top = top_cloth(cloths)
     conditions = {n: condition_stats(by_name[n]) for n in sorted(by_name, key=_order)}
     skipped = not_droppable(out)
     for n, stats in conditions.items():
@@ -764,18 +776,22 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
 
     from towelsim import presets
 
+    chosen = cloths[top]
     return {
-        "reference": reference,
-        "default": default,
+        "reference": chosen["reference"],
+        "default": chosen["default"],
         "protocol_run": protocol_run,
         "conditions": conditions,
-        "pile20": convergence_pile20.pick(timings, default),
+        "pile20": convergence_pile20.pick(timings, chosen["default"]),
         "pile20_all": timings,
-        "agreements": checks,
-        "default_chosen_by": basis,
+        "cloth": top,
+        "agreements": chosen["agreements"],
+        "default_chosen_by": chosen["default_chosen_by"],
         "cost_in_one_run": timed,
         "spot_check_first": spot_check_first(by_name),
-        "provisional": provisional(by_name),
+        "provisional": chosen["provisional"],
+        # every cloth model's own choice (the top-level keys are those of ``cloth``)
+        "cloths": cloths,
         "rule": (
             f"reference: the finest uniform condition with >= {MIN_TRIES} tries, if it agrees "
             "with the finer spot check (none while either is unfinished, unless the spot "
@@ -790,7 +806,10 @@ def summary(out: Path, protocol_run: str | None = None) -> dict:
             f"{100 * MAX_DIFFERENCE:.0f} points and "
             "the 95 % interval of the difference (paired by pile) includes 0, and for each "
             "towel kind and scene the interval of the difference in the caught share (both "
-            "planners, paired by pile) includes 0"
+            "planners, paired by pile) includes 0; each cloth model (plain, and bending "
+            "corrected: the _bc conditions) has its own ladder, reference and default, and "
+            "the reference and default named are those of the cloth that has a reference "
+            "(both: the coarser reference; neither: the plain cloth's)"
         ),
         "mujoco": mujoco.__version__,
         "physics": presets.FAST.name,  # every mesh preset's physics
@@ -813,10 +832,12 @@ def spot_check_first(by_name: dict[str, list[dict]]) -> dict:
     return {"spot": spot, "candidate": candidate, "seeds": seeds, "check": check}
 
 
-def provisional(by_name: dict[str, list[dict]]) -> dict:
-    """Every condition against the finest uniform one with half its tries or more (the
-    spot check aside), for reading while the campaign runs: never used for choosing."""
-    spot = uniform_ladder()[0]
+def provisional(by_name: dict[str, list[dict]], cloth: str = "plain") -> dict:
+    """Every condition of one cloth model against its finest uniform one with half its
+    tries or more (the spot check aside), for reading while the campaign runs: never used
+    for choosing."""
+    spot = uniform_ladder(cloth)[0]
+    by_name = {n: rows for n, rows in by_name.items() if _cloth(n) == cloth}
     ready = [
         n
         for n in by_name
@@ -839,13 +860,31 @@ def provisional(by_name: dict[str, list[dict]]) -> dict:
     }
 
 
+def top_cloth(cloths: dict[str, dict]) -> str:
+    """The cloth model whose reference and default the report names: the one with a
+    reference; of two, the one whose reference is coarser (the cheaper converged cloth;
+    a tie, the first of :data:`CLOTHS`); of none, the plain cloth."""
+    ready = [c for c in CLOTHS if cloths.get(c, {}).get("reference")]
+    if not ready:
+        return CLOTHS[0]
+    return max(ready, key=lambda c: (_spacing(cloths[c]["reference"]), -CLOTHS.index(c)))
+
+
+def _cloth(name: str) -> str:
+    """A logged condition's cloth model (one this code does not know: the plain cloth)."""
+    c = CONDITIONS.get(name)
+    return c.cloth if c is not None else CLOTHS[0]
+
+
 def _spacing(name: str) -> float:
     return CONDITIONS[name].grasp_spacing
 
 
 def _order(name: str) -> tuple:
     c = CONDITIONS.get(name)
-    return (0, -c.grasp_spacing, -c.pile_spacing) if c else (1, name)
+    if c is None:
+        return (1, 0, 0.0, 0.0, name)
+    return (0, CLOTHS.index(c.cloth), -c.grasp_spacing, -c.pile_spacing)
 
 
 def markdown(s: dict) -> str:
@@ -894,64 +933,11 @@ def markdown(s: dict) -> str:
             lines.append(
                 f"| `{name}` | {p} | {q['tries']} | {pct(q['caught_ci'])} | {pct(q['gn1_ci'])} |"
             )
-    lines += ["", "## Agreement", ""]
-    for pair, check in s["agreements"].items():
-        if "highest_point" in check:
-            lines.append(f"* {pair}: {_agreement_text(check)}{_settled_text(check)}")
-    first = s.get("spot_check_first") or {}
-    if first:
-        lines += [
-            "",
-            f"The spot check as first planned (`{first['spot']}`'s first {len(first['seeds'])} "
-            f"piles, {len(PLANNERS) * len(first['seeds'])} tries; reported, not used for "
-            f"choosing): `{first['candidate']}` {_agreement_text(first['check'])}.",
-        ]
-    gone = [(n, d) for n, c in s["conditions"].items() for d in c.get("not_droppable", [])]
-    if gone:
-        lines += ["", "Piles that could not be dropped (each replaced by the next seed):", ""]
-        lines += [
-            f"* `{n}` pile {d['seed']}: {d['reason']} after {d['towels_dropped']} towels "
-            f"({d['message']})"
-            for n, d in gone
-        ]
-    prov = s.get("provisional") or {}
-    if prov:
-        lines += [
-            "",
-            f"Provisional, against `{prov['against']}` as it stands ({prov['tries']} tries; "
-            "not used for choosing):",
-            "",
-        ]
-        for name, check in prov["checks"].items():
-            verdict = "agrees so far" if check["agrees"] else "does not agree"
-            off = [k.replace("=", " = ") for k, v in check["kinds"].items() if not v["agrees"]]
-            off += [
-                f"{p} {share}"
-                for p in PLANNERS
-                for share in ("caught", "gn1")
-                if not check[p][share]["agrees"]
-            ]
-            c = CONDITIONS.get(name)
-            if check["agrees"] and c is not None and not c.whole_pile:
-                verdict += " (on first tries: its top towel alone is fine, so not a default)"
-            lines.append(f"* `{name}`: {verdict}" + (f" (off: {', '.join(off)})" if off else ""))
-    widths = [
-        (check[p][share]["difference"]["high"] - check[p][share]["difference"]["low"]) / 2
-        for check in s["agreements"].values()
-        for p in PLANNERS
-        if p in check
-        for share in ("caught", "gn1")
-        if check[p][share]["difference"].get("low") is not None
-    ]
-    if widths:
-        lines += [
-            "",
-            f"The power of these comparisons: their 95 % intervals reach "
-            f"±{100 * statistics.median(widths):.0f} points (median half-width), so "
-            "*agrees* means that no larger difference was seen, not that the shares are "
-            "equal.",
-        ]
-    why = "" if s["reference"] else _no_reference(s)
+    cloths = s.get("cloths") or {CLOTHS[0]: s}
+    shown = [c for c in CLOTHS if c == CLOTHS[0] or any(_cloth(n) == c for n in s["conditions"])]
+    for cloth in shown:
+        lines += _cloth_section(s, cloth, cloths.get(cloth) or {}, several=len(shown) > 1)
+    why = "" if s["reference"] else _no_reference(s, s.get("cloth", CLOTHS[0]))
     lines += [
         "",
         f"**Reference:** {s['reference'] or why}. "
@@ -975,6 +961,91 @@ def markdown(s: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: how the report names each cloth model's section
+CLOTH_TITLES = {
+    "plain": "the plain cloth",
+    "corrected": "the corrected cloth (bending corrected per triangle size, the `_bc` conditions)",
+}
+
+
+def _cloth_section(s: dict, cloth: str, chosen: dict, several: bool) -> list[str]:
+    """The agreements of one cloth model's ladder, its provisional verdicts, the power of
+    its comparisons and, when the report has several cloths, its own reference."""
+    title = "## Agreement" + (f": {CLOTH_TITLES[cloth]}" if several else "")
+    lines = ["", title, ""]
+    agreements = chosen.get("agreements") or {}
+    for pair, check in agreements.items():
+        if "highest_point" in check:
+            lines.append(f"* {pair}: {_agreement_text(check)}{_settled_text(check)}")
+    first = s.get("spot_check_first") or {}
+    if first and _cloth(first["spot"]) == cloth:
+        lines += [
+            "",
+            f"The spot check as first planned (`{first['spot']}`'s first {len(first['seeds'])} "
+            f"piles, {len(PLANNERS) * len(first['seeds'])} tries; reported, not used for "
+            f"choosing): `{first['candidate']}` {_agreement_text(first['check'])}.",
+        ]
+    gone = [
+        (n, d)
+        for n, c in s["conditions"].items()
+        if _cloth(n) == cloth
+        for d in c.get("not_droppable", [])
+    ]
+    if gone:
+        lines += ["", "Piles that could not be dropped (each replaced by the next seed):", ""]
+        lines += [
+            f"* `{n}` pile {d['seed']}: {d['reason']} after {d['towels_dropped']} towels "
+            f"({d['message']})"
+            for n, d in gone
+        ]
+    prov = chosen.get("provisional") or {}
+    if prov:
+        lines += [
+            "",
+            f"Provisional, against `{prov['against']}` as it stands ({prov['tries']} tries; "
+            "not used for choosing):",
+            "",
+        ]
+        for name, check in prov["checks"].items():
+            verdict = "agrees so far" if check["agrees"] else "does not agree"
+            off = [k.replace("=", " = ") for k, v in check["kinds"].items() if not v["agrees"]]
+            off += [
+                f"{p} {share}"
+                for p in PLANNERS
+                for share in ("caught", "gn1")
+                if not check[p][share]["agrees"]
+            ]
+            c = CONDITIONS.get(name)
+            if check["agrees"] and c is not None and not c.whole_pile:
+                verdict += " (on first tries: its top towel alone is fine, so not a default)"
+            lines.append(f"* `{name}`: {verdict}" + (f" (off: {', '.join(off)})" if off else ""))
+    widths = [
+        (check[p][share]["difference"]["high"] - check[p][share]["difference"]["low"]) / 2
+        for check in agreements.values()
+        for p in PLANNERS
+        if p in check
+        for share in ("caught", "gn1")
+        if check[p][share]["difference"].get("low") is not None
+    ]
+    if widths:
+        lines += [
+            "",
+            f"The power of these comparisons: their 95 % intervals reach "
+            f"±{100 * statistics.median(widths):.0f} points (median half-width), so "
+            "*agrees* means that no larger difference was seen, not that the shares are "
+            "equal.",
+        ]
+    if several:
+        why = "" if chosen.get("reference") else _no_reference(s, cloth)
+        ref = chosen.get("reference") or why
+        default = chosen.get("default") or ("none yet" if why.startswith("none yet") else "none")
+        lines += [
+            "",
+            f"Of {CLOTH_TITLES[cloth].split(' (')[0]}: reference {ref}; default {default}.",
+        ]
+    return lines
+
+
 def _settled_text(check: dict) -> str:
     """What an unfinished spot check's settled verdict rests on, in words ("" if finished)."""
     settled = check.get("settled")
@@ -992,14 +1063,16 @@ def _settled_text(check: dict) -> str:
     )
 
 
-def _no_reference(s: dict) -> str:
-    """Why there is no reference: the spot check disagrees (finished, or settled), or it is
-    not decided yet (and then what the next coarser pair says, if it has ruled)."""
-    spot, candidate, coarser = uniform_ladder()[:3]
-    check = s["agreements"].get(f"{candidate} vs {spot}")
+def _no_reference(s: dict, cloth: str = "plain") -> str:
+    """Why one cloth model has no reference: its spot check disagrees (finished, or
+    settled), or it is not decided yet (and then what the next coarser pair says, if it has
+    ruled)."""
+    spot, candidate, coarser = uniform_ladder(cloth)[:3]
+    agreements = (s.get("cloths") or {}).get(cloth, {}).get("agreements", s["agreements"])
+    check = agreements.get(f"{candidate} vs {spot}")
     if check is None:
         text = f"none yet: the spot check `{spot}` has not ruled on `{candidate}`"
-        below = s["agreements"].get(f"{coarser} vs {candidate}")
+        below = agreements.get(f"{coarser} vs {candidate}")
         if below is not None and not below["agrees"]:
             text += (
                 f" (`{coarser}` does not agree with `{candidate}`, so no coarser uniform mesh "
@@ -1049,50 +1122,74 @@ def figure(s: dict, path: Path) -> None:
 
     from towelsim.reporting.stats import wilson
 
-    uniform = {
-        n: c for n, c in s["conditions"].items() if n in CONDITIONS and CONDITIONS[n].uniform
+    ladders = {
+        cloth: {
+            n: c
+            for n, c in s["conditions"].items()
+            if n in CONDITIONS and CONDITIONS[n].uniform and CONDITIONS[n].cloth == cloth
+        }
+        for cloth in CLOTHS
     }
-    if not uniform:
+    ladders = {cloth: u for cloth, u in ladders.items() if u}
+    if not ladders:
         return
+    #: each cloth model's line style and marker; its label suffix
+    style = {"plain": ("-", "o", ""), "corrected": ("--", "D", ", corrected")}
     fig, axes = plt.subplots(1, 3, figsize=(15, 4), sharey=True)
-    xs = [c["grasp_spacing_mm"] for c in uniform.values()]
-    for kind, colour in zip(KINDS, ("tab:green", "tab:purple"), strict=True):
-        counts = [c["by_kind"][f"towel={kind}"] for c in uniform.values()]
-        ci = [wilson(k["caught"], k["tries"]) for k in counts]
-        axes[2].errorbar(
-            xs,
-            [100 * d.estimate for d in ci],
-            yerr=[
-                [100 * (d.estimate - d.low) for d in ci],
-                [100 * (d.high - d.estimate) for d in ci],
-            ],
-            marker="o",
-            capsize=3,
-            color=colour,
-            label=kind,
-        )
+    for cloth, uniform in ladders.items():
+        ls, marker, suffix = style[cloth]
+        xs = [c["grasp_spacing_mm"] for c in uniform.values()]
+        for kind, colour in zip(KINDS, ("tab:green", "tab:purple"), strict=True):
+            counts = [c["by_kind"][f"towel={kind}"] for c in uniform.values()]
+            ci = [wilson(k["caught"], k["tries"]) for k in counts]
+            axes[2].errorbar(
+                xs,
+                [100 * d.estimate for d in ci],
+                yerr=[
+                    [100 * (d.estimate - d.low) for d in ci],
+                    [100 * (d.high - d.estimate) for d in ci],
+                ],
+                marker=marker,
+                ls=ls,
+                capsize=3,
+                color=colour,
+                label=kind + suffix,
+            )
+        for ax, share in zip(axes[:2], ("caught", "gn1"), strict=True):
+            for p, colour in zip(PLANNERS, ("tab:blue", "tab:orange"), strict=True):
+                ci = [c["planners"][p][f"{share}_ci"] for c in uniform.values()]
+                est = [100 * (d["estimate"] or 0) for d in ci]
+                err = [
+                    [100 * ((d["estimate"] or 0) - (d["low"] or 0)) for d in ci],
+                    [100 * ((d["high"] or 0) - (d["estimate"] or 0)) for d in ci],
+                ]
+                ax.errorbar(
+                    xs,
+                    est,
+                    yerr=err,
+                    marker=marker,
+                    ls=ls,
+                    capsize=3,
+                    color=colour,
+                    label=p + suffix,
+                )
     axes[2].set_title("pads closed on cloth, per towel kind (uniform meshes)")
     axes[2].legend(fontsize=8)
     for ax, share, title in zip(
         axes[:2], ("caught", "gn1"), ("pads closed on cloth", "GN = 1"), strict=True
     ):
         for p, colour in zip(PLANNERS, ("tab:blue", "tab:orange"), strict=True):
-            ci = [c["planners"][p][f"{share}_ci"] for c in uniform.values()]
-            est = [100 * (d["estimate"] or 0) for d in ci]
-            err = [
-                [100 * ((d["estimate"] or 0) - (d["low"] or 0)) for d in ci],
-                [100 * ((d["high"] or 0) - (d["estimate"] or 0)) for d in ci],
-            ]
-            ax.errorbar(xs, est, yerr=err, marker="o", capsize=3, color=colour, label=p)
             ref = s["reference"]
             if ref in s["conditions"]:
                 d = s["conditions"][ref]["planners"][p][f"{share}_ci"]
                 ax.axhspan(100 * (d["low"] or 0), 100 * (d["high"] or 0), color=colour, alpha=0.12)
             for name, c in s["conditions"].items():
-                if name in uniform:
+                if name not in CONDITIONS or CONDITIONS[name].uniform:
                     continue
                 d = c["planners"][p][f"{share}_ci"]
-                marker = "^" if c.get("top_spacing_mm") else "s"  # the top towel dropped fine
+                # the top towel dropped fine; the corrected cloth
+                marker = "^" if c.get("top_spacing_mm") else "s"
+                marker = "P" if _cloth(name) != CLOTHS[0] else marker
                 ax.plot(
                     c["grasp_spacing_mm"],
                     100 * (d["estimate"] or 0),
@@ -1112,6 +1209,7 @@ def figure(s: dict, path: Path) -> None:
     handles += [
         Line2D([], [], marker="s", ls="", mfc="none", color="grey", label="multi-resolution"),
         Line2D([], [], marker="^", ls="", mfc="none", color="grey", label="… top towel fine"),
+        Line2D([], [], marker="P", ls="", mfc="none", color="grey", label="… corrected cloth"),
     ]
     axes[0].legend(handles=handles, fontsize=8)
     ref = s["reference"] or "none yet"

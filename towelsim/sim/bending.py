@@ -19,8 +19,9 @@ same ``g`` at the same ``N`` within 0.2 %, so ``g`` is a function of ``N`` alone
 flexural rigidity goes as ``c³``. Between the measured ``N``, ``g`` is interpolated
 linearly in ``1 / N`` (``square_towel``'s ``N`` = 5 and 7, which the table does not hold,
 are predicted within 0.05 %); beyond the finest it goes to 1 at first order (``g - 1``
-proportional to ``1 / N``, which the table follows); below one cell a span (``h > 2 c``)
-it is held at its one-cell value.
+proportional to ``1 / N``, which the table follows: ``square_towel``'s 10 cells and
+``towel``'s 12, at 5 mm, within 0.5 %); below one cell a span (``h > 2 c``) it is held at
+its one-cell value.
 
 Only stiffness changes: the rest angles, the masses, the membrane, the damping's time
 constant and the bending yield's curvature are those of the plain cloth, and the
