@@ -326,3 +326,16 @@ def test_a_spot_check_is_settled_against_its_own_cloths_next_mesh(tmp_path, monk
         assert bc.settled_pair(tmp_path, name) is None
     assert asked == [("uniform_10mm_bc", "uniform_15mm_bc"), ("uniform_7.5mm", "uniform_10mm")]
     assert bc.settled_pair(tmp_path, "uniform_50mm_bc") is None  # the coarsest: nothing below
+
+
+def test_mujoco_warnings_during_the_drops_are_counted_per_pile(tmp_path):
+    rows = _rows("uniform_50mm", CONVERGED, 3, 2)
+    for r in rows:  # the second pile warned twice of its inertia; the first rows predate this
+        if r["seed"] != bc.SEED0:
+            r["pile_warnings"] = {"inertia": 2} if r["seed"] == bc.SEED0 + 1 else {}
+    stats = bc.condition_stats(rows)
+    assert stats["pile_warnings"] == {"recorded": 2, "piles_by_name": {"inertia": 1}}
+    _write(tmp_path, rows)
+    bc.write_report(tmp_path, None, None)
+    text = (tmp_path / "summary.md").read_text()
+    assert "MuJoCo warnings while the piles dropped: `uniform_50mm` inertia in 1 of 2 piles" in text

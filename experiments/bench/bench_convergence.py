@@ -316,6 +316,7 @@ def pile_rows(
     from towelsim.experiments.bench.bench_agreement import paired_try
 
     from towelsim.errors import SimulationUnstableError
+    from towelsim.sim.stability import counted_warnings
 
     preset = condition.preset()
     cfg = preset.scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
@@ -341,6 +342,8 @@ def pile_rows(
         ]
     # a resumed drop: the wall time of the earlier runs counts too
     pile_s = time.perf_counter() - t0 + pile.settle_info.get("resumed_wall_time", 0.0)
+    # MuJoCo's counted warnings during the drop (since its last resume, for a resumed one)
+    drop_warnings = {k: n for k, n in counted_warnings(pile.data).items() if n}
     start, info = pile.snapshot(), dict(pile.settle_info)
     rows = []
     for planner in PLANNERS:
@@ -367,6 +370,7 @@ def pile_rows(
                 "settled": bool(info.get("settled", True)),
                 "grasp": None if r.grasp is None else r.grasp.get("position"),
                 "warnings": r.mujoco_warnings,
+                "pile_warnings": drop_warnings,
                 "refinement": r.refinement,
                 "frozen": len(r.frozen),
             }
@@ -570,6 +574,18 @@ def condition_stats(rows: list[dict]) -> dict:
             and r["refinement"].get("fallback") is not None
             for r in rows
         ),
+        # MuJoCo's warnings while the piles dropped: per warning, the piles that raised it,
+        # of the piles that recorded them (rows before 2026-12-24's seventh session did not)
+        "pile_warnings": _pile_warnings(rows),
+    }
+
+
+def _pile_warnings(rows: list[dict]) -> dict:
+    piles = {r["seed"]: r["pile_warnings"] for r in rows if "pile_warnings" in r}
+    names = sorted({name for w in piles.values() for name in w})
+    return {
+        "recorded": len(piles),
+        "piles_by_name": {n: sum(n in w for w in piles.values()) for n in names},
     }
 
 
@@ -914,6 +930,17 @@ def markdown(s: dict) -> str:
             f"{pct(c['gn1_ci'])} | {c['try_s_median']} | {c['pile_s_median']} | "
             f"{c.get('cost_s_median')} | {c['refined']} / {c['fallbacks']} |"
         )
+    warned = [
+        f"`{n}` "
+        + ", ".join(
+            f"{w} in {k} of {c['pile_warnings']['recorded']} piles"
+            for w, k in c["pile_warnings"]["piles_by_name"].items()
+        )
+        for n, c in s["conditions"].items()
+        if (c.get("pile_warnings") or {}).get("piles_by_name")
+    ]
+    if warned:
+        lines += ["", "MuJoCo warnings while the piles dropped: " + "; ".join(warned) + "."]
     kinds = [k for k in next(iter(s["conditions"].values()), {}).get("by_kind", {})]
     if kinds:
         lines += [
