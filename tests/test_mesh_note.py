@@ -16,6 +16,9 @@ def test_every_preset_is_mesh_dependent_while_no_cloth_is_converged(monkeypatch)
     assert mesh.mesh_text("multires") == "5 cm towels, re-meshed to 1 cm under the gripper"
     assert mesh.mesh_text(None) == mesh.mesh_text("fast") == "3 cm towels"  # the default
     assert mesh.mesh_text("mine") == "the `mine` preset's towels"
+    assert mesh.mesh_text("uniform_15mm_bc") == (
+        "1.5 cm towels, their bending corrected per triangle size"
+    )
 
 
 def test_a_converged_preset_carries_no_note_and_the_others_name_it(monkeypatch):

@@ -24,7 +24,8 @@ CONVERGENCE = "experiments/results/convergence/"
 
 def mesh_text(physics: str | None) -> str:
     """How the preset ``physics`` meshes the towels, in words ("5 cm towels", "5 cm
-    towels re-meshed to 1 cm under the gripper")."""
+    towels re-meshed to 1 cm under the gripper", "1.5 cm towels, their bending corrected
+    per triangle size")."""
     from towelsim.presets import PRESETS, get_preset
 
     if physics is not None and physics not in PRESETS:
@@ -35,6 +36,8 @@ def mesh_text(physics: str | None) -> str:
         text += f", the top {p.top_layer.towels} at {100 * p.top_layer.spacing:g} cm"
     if p.pick.refine is not None:
         text += f", re-meshed to {100 * p.pick.refine.spacing:g} cm under the gripper"
+    if p.bending_correction:
+        text += ", their bending corrected per triangle size"
     return text
 
 
