@@ -36,7 +36,8 @@ FINE = CantileverConfig(spacing=0.005)
 SCENE_SPACING_REASON = (
     "discretisation: at 3 cm spacing the 2c overhang is two cells and the discrete hinge "
     "shell reads c ~ 0.76 of the cited value (0.96 at 5 mm, MuJoCo 4.2); refine the mesh or "
-    "add a documented spacing-dependent correction, do not tune the fabric parameters"
+    "add a documented spacing-dependent correction, do not tune the fabric parameters (the "
+    "plain cloth, the default; the correction is SceneConfig.bending_correction, below)"
 )
 
 
@@ -136,6 +137,20 @@ def test_cantilever_at_scene_spacing(kind):
     r = cantilever_test(kind, config=CantileverConfig(spacing=0.03))
     assert r.settled and r.warnings == 0
     assert r.bending_length == pytest.approx(kind.bending_length, rel=TOLERANCE)
+
+
+@pytest.mark.parametrize("kind", KINDS, ids=IDS)
+def test_cantilever_at_scene_spacing_with_the_bending_correction(kind):
+    """The documented correction (``towelsim.sim.bending``) on the 3 cm scene mesh: on
+    square cells, as a towel's grid has them, the cited bending length is read."""
+    overhang = 2.0 * kind.bending_length
+    along = overhang / round(overhang / 0.03)
+    cfg = CantileverConfig(
+        spacing=along, width=along * max(1, round(0.025 / along)), bending_correction=True
+    )
+    r = cantilever_test(kind, config=cfg)
+    assert r.settled and r.warnings == 0
+    assert r.bending_length == pytest.approx(kind.bending_length, rel=0.01)
 
 
 @pytest.mark.parametrize("kind", KINDS, ids=IDS)
