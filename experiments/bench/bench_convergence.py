@@ -28,6 +28,10 @@ with Wilson intervals, and the median try's wall time.
   ``multires_<pile>_<grasp>_top<mm>``: the same with the pile's top towel (the last dropped)
   on a ``<mm>`` mesh, so that the camera sees it as the uniform fine piles show it (the
   issue's question: must the planner's view show grasp-scale wrinkles?).
+  ``..._bc``: the same cloth with its bending corrected per triangle size, so that the
+  cantilever reads the cited bending length on every mesh (:mod:`towelsim.sim.bending`):
+  a second cloth model (:attr:`Condition.cloth`), with a ladder of its own (5, 3, 2 and
+  1.5 cm, and a 1 cm spot check) and its own reference and default.
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
   agrees with the spot check, the finest uniform condition (the 1 cm with the 7.5 mm);
   none while either is unfinished, and none if they disagree (a finer mesh is needed). An
@@ -39,7 +43,9 @@ with Wilson intervals, and the median try's wall time.
   of the difference (paired by pile over the piles both ran) including 0; and for each towel
   kind and scene (what the paper's tables are made of) the interval of the difference in
   the caught share, both planners pooled per pile, includes 0: an aggregate that agrees can
-  hide kinds that move in opposite directions.
+  hide kinds that move in opposite directions. Each cloth model is judged on its own
+  ladder; the reference and default the report names are those of the cloth that has a
+  reference (of two, the coarser reference: :func:`top_cloth`).
 * **Default**: the cheapest condition with at least 60 tries that agrees with the
   reference; a try's cost is its wall time and its share of its pile's (:func:`try_costs`),
   timed in one run when ``--cost`` has timed on the same piles every candidate that could be
