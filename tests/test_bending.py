@@ -68,11 +68,9 @@ def test_a_grid_triangles_size_is_its_spacing_and_a_degenerate_one_is_refused():
 
 
 def _square_strip(kind, spacing, corrected):
-    along = 2.0 * TOWEL.bending_length / round(2.0 * TOWEL.bending_length / spacing)
-    cfg = material_tests.CantileverConfig(
-        spacing=along, width=along, bending_correction=corrected, max_time=2.0
-    )
-    return material_tests._build_strip(kind, 2.0 * TOWEL.bending_length, cfg)
+    overhang = 2.0 * TOWEL.bending_length
+    cfg = material_tests.square_cells(overhang, spacing, bending_correction=corrected, max_time=2.0)
+    return material_tests._build_strip(kind, overhang, cfg)
 
 
 def test_the_correction_is_the_cloth_given_the_bending_length_the_cantilever_needs():
@@ -91,9 +89,9 @@ def test_the_correction_is_the_cloth_given_the_bending_length_the_cantilever_nee
 
 
 def test_the_corrected_cantilever_reads_the_cited_bending_length():
-    cited = 2.0 * TOWEL.bending_length
-    along = cited / 3
-    cfg = material_tests.CantileverConfig(spacing=along, width=along, bending_correction=True)
+    cfg = material_tests.square_cells(
+        2.0 * TOWEL.bending_length, 2.0 * TOWEL.bending_length / 3, bending_correction=True
+    )
     plain = material_tests.cantilever_test(
         TOWEL, config=dataclasses.replace(cfg, bending_correction=False)
     )

@@ -25,6 +25,7 @@ from towelsim.sim.material_tests import (
     elastica_bending_length,
     elastica_tip_angle,
     peirce_bending_length,
+    square_cells,
 )
 from towelsim.sim.towels import GRAVITY, SQUARE_TOWEL, TOWEL, TOWEL_KINDS, get_towel_kind
 
@@ -143,11 +144,7 @@ def test_cantilever_at_scene_spacing(kind):
 def test_cantilever_at_scene_spacing_with_the_bending_correction(kind):
     """The documented correction (``towelsim.sim.bending``) on the 3 cm scene mesh: on
     square cells, as a towel's grid has them, the cited bending length is read."""
-    overhang = 2.0 * kind.bending_length
-    along = overhang / round(overhang / 0.03)
-    cfg = CantileverConfig(
-        spacing=along, width=along * max(1, round(0.025 / along)), bending_correction=True
-    )
+    cfg = square_cells(2.0 * kind.bending_length, 0.03, bending_correction=True)
     r = cantilever_test(kind, config=cfg)
     assert r.settled and r.warnings == 0
     assert r.bending_length == pytest.approx(kind.bending_length, rel=0.01)

@@ -45,15 +45,13 @@ def read_ratio(kind, spacing: float, c_in: float | None = None, corrected: bool 
     """c read / c cited by the cantilever at ``spacing``, the cloth given ``c_in`` (None:
     the cited value), the overhang the cited ``2 c``; ``corrected``: the cited cloth with
     the scenes' bending correction (:mod:`towelsim.sim.bending`) instead."""
-    from towelsim.sim.material_tests import CantileverConfig, cantilever_test
+    from towelsim.sim.material_tests import CantileverConfig, cantilever_test, square_cells
 
     cloth = kind if c_in is None else dataclasses.replace(kind, bending_length=c_in)
     overhang = 2.0 * kind.bending_length
     config = CantileverConfig(spacing=spacing)
     if corrected:  # on square cells, as a towel's grid has them: the correction reads their size
-        along = overhang / max(1, round(overhang / spacing))
-        width = along * max(1, round(config.width / along))
-        config = CantileverConfig(spacing=along, width=width, bending_correction=True)
+        config = square_cells(overhang, spacing, bending_correction=True)
     r = cantilever_test(cloth, overhang=overhang, config=config)
     if not r.settled:
         raise SystemExit(

@@ -109,8 +109,7 @@ def correct_model(model, flexes, kind: TowelKind) -> dict[int, np.ndarray]:
         # flex_bending (MuJoCo 4.2): one rest angle per edge, then the upper triangle of
         # each triangle's 3 x 3 CR1 stiffness (6 numbers)
         start = int(model.flex_bendingadr[f] + model.flex_edgenum[f])
-        block = model.flex_bending[start : start + 6 * enum].reshape(enum, 6)
+        block = model.flex_bending[start : start + 6 * enum].reshape(enum, 6)  # a view
         block *= factors[:, None]
-        model.flex_bending[start : start + 6 * enum] = block.ravel()
         out[f] = factors
     return out

@@ -73,6 +73,16 @@ class CantileverConfig:
     bending_correction: bool = False
 
 
+def square_cells(overhang: float, spacing: float, **kwargs) -> CantileverConfig:
+    """A config whose strip has square cells: the size nearest ``spacing`` that divides
+    ``overhang``, the strip as wide as the whole number of them nearest D1388's 25 mm. A
+    towel's grid has square cells, and the bending correction reads a triangle's size, so
+    the corrected cloth is read on these; ``kwargs`` set the rest of the config."""
+    along = overhang / max(1, round(overhang / spacing))
+    width = along * max(1, round(CantileverConfig.width / along))
+    return CantileverConfig(spacing=along, width=width, **kwargs)
+
+
 @dataclasses.dataclass(frozen=True)
 class CantileverResult:
     """Outcome of one simulated cantilever test (SI units, angle in degrees)."""
