@@ -178,6 +178,7 @@ MESH_PRESETS: tuple[Preset, ...] = (
     mesh_preset(10, bending_correction=True),
     mesh_preset(50, 15, bending_correction=True),
     mesh_preset(50, 10, bending_correction=True),
+    mesh_preset(20, 15, bending_correction=True),
 )
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE, MULTIRES, *MESH_PRESETS)}

@@ -31,7 +31,10 @@ with Wilson intervals, and the median try's wall time.
   ``..._bc``: the same cloth with its bending corrected per triangle size, so that the
   cantilever reads the cited bending length on every mesh (:mod:`towelsim.sim.bending`):
   a second cloth model (:attr:`Condition.cloth`), with a ladder of its own (5, 3, 2 and
-  1.5 cm, and a 1 cm spot check) and its own reference and default.
+  1.5 cm, and a 1 cm spot check) and its own reference and default. ``multires_20_15_bc``
+  was added after 2 cm was settled not to agree with 1.5 cm and before any of its tries:
+  does the 2 cm pile miss the outcome at the grasp (a 1.5 cm patch would mend it) or in
+  the pile's shape (it would not)?
 * **Reference** (:func:`choose`): the finest uniform condition with at least 60 tries, if it
   agrees with the spot check, the finest uniform condition (the 1 cm with the 7.5 mm);
   none while either is unfinished, and none if they disagree (a finer mesh is needed). An
@@ -213,6 +216,7 @@ CONDITIONS: dict[str, Condition] = {
         Condition("uniform_10mm_bc", what=SPOT_CHECK_BC),
         Condition("multires_50_15_bc"),
         Condition("multires_50_10_bc"),
+        Condition("multires_20_15_bc"),
     )
 }
 
