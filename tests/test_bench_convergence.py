@@ -339,3 +339,18 @@ def test_mujoco_warnings_during_the_drops_are_counted_per_pile(tmp_path):
     bc.write_report(tmp_path, None, None)
     text = (tmp_path / "summary.md").read_text()
     assert "MuJoCo warnings while the piles dropped: `uniform_50mm` inertia in 1 of 2 piles" in text
+
+
+def test_a_piles_config_is_the_sets_pile_unless_replaced():
+    from towelsim.errors import ConfigError
+
+    seed, towels, scene, towel = bc.pile_at(5)
+    cfg = bc.pile_config("uniform_50mm", seed)
+    assert (cfg.seed, cfg.num_towels, cfg.scene, cfg.towel) == (seed, towels, scene, towel)
+    assert bc.pile_config("uniform_50mm", seed, towels=1).num_towels == 1
+    assert bc.pile_config("uniform_50mm", seed, scene="table").scene == "table"
+    assert cfg.physics == bc.CONDITIONS["uniform_50mm"].preset().physics
+    with pytest.raises(ConfigError, match="unknown condition"):
+        bc.pile_config("uniform_7mm", seed)
+    with pytest.raises(ConfigError, match="start at seed"):
+        bc.pile_config("uniform_50mm", 12)

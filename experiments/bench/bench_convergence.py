@@ -238,6 +238,33 @@ def pile_at(j: int) -> tuple[int, int, str, str]:
     return (SEED0 + j, *PILE_KINDS[j % len(PILE_KINDS)])
 
 
+def pile_config(
+    name: str,
+    seed: int,
+    towels: int | None = None,
+    scene: str | None = None,
+    towel: str | None = None,
+):
+    """The scene config of pile ``seed`` of the set under condition ``name`` (with the
+    robot, as the benchmark drops it); ``towels``, ``scene`` and ``towel`` replace the
+    pile's own. The condition and seed are checked first (``ConfigError``)."""
+    from towelsim.errors import ConfigError
+
+    if name not in CONDITIONS:
+        raise ConfigError(f"unknown condition {name!r}; known: {', '.join(CONDITIONS)}")
+    if seed < SEED0:
+        raise ConfigError(f"the benchmark's piles start at seed {SEED0}, got {seed}")
+    _, n, where, kind = pile_at(seed - SEED0)
+    return (
+        CONDITIONS[name]
+        .preset()
+        .scene_config(
+            scene=scene or where, towel=towel or kind, num_towels=towels or n, seed=seed,
+            robot=True,
+        )
+    )  # fmt: skip
+
+
 def pile_set(n: int) -> list[tuple[int, int, str, str]]:
     """The first ``n`` piles: (seed, towels, scene, towel kind)."""
     return [pile_at(j) for j in range(n)]

@@ -42,21 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _pile_config(condition: str, seed: int, towels=None, scene=None, towel=None):
+    """The benchmark's pile (``bench_convergence.pile_config``) with the iteration budget
+    lifted, so that the study sees how many iterations each step takes."""
     from towelsim.experiments.bench import bench_convergence as bc
 
-    from towelsim.errors import ConfigError
-
-    if condition not in bc.CONDITIONS:
-        raise ConfigError(f"unknown condition {condition!r}; known: {', '.join(bc.CONDITIONS)}")
-    if seed < bc.SEED0:
-        raise ConfigError(f"the benchmark's piles start at seed {bc.SEED0}, got {seed}")
-    _, n, where, kind = bc.pile_at(seed - bc.SEED0)
-    towels, scene, towel = towels or n, scene or where, towel or kind
-    cfg = (
-        bc.CONDITIONS[condition]
-        .preset()
-        .scene_config(scene=scene, towel=towel, num_towels=towels, seed=seed, robot=True)
-    )
+    cfg = bc.pile_config(condition, seed, towels, scene, towel)
     physics = dataclasses.replace(cfg.physics, ipc_max_iterations=None)
     return dataclasses.replace(cfg, physics=physics)
 

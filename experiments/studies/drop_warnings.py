@@ -47,12 +47,9 @@ def _configs(conditions: list[str], seeds: list[int], towels: int | None) -> lis
         raise ConfigError(f"--towels must be at least 1, got {towels}")
     out = []
     for seed in seeds:
-        _, n, scene, towel = bc.pile_at(seed - bc.SEED0)
+        n = bc.pile_at(seed - bc.SEED0)[1]
         n = n if towels is None else min(n, towels)
-        for name in conditions:
-            preset = bc.CONDITIONS[name].preset()
-            cfg = preset.scene_config(scene=scene, towel=towel, num_towels=n, seed=seed, robot=True)
-            out.append((name, seed, cfg))
+        out += [(name, seed, bc.pile_config(name, seed, n)) for name in conditions]
     return out
 
 
