@@ -132,6 +132,20 @@ def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys, keep_c
     assert "| fast | 1 |" in capsys.readouterr().out
 
 
+def test_bench_pick_drops_a_pile_of_each_presets_own_cloth(tmp_path, capsys, keep_cores):
+    """Two presets of one mesh, one with the bending correction: each gets a pile of its own
+    cloth (the corrected preset's try is not made on the plain cloth, nor refused)."""
+    out, piles = tmp_path / "bench.jsonl", tmp_path / "piles"
+    args = ["bench", "pick", "--scene", "table", "--towel", "square_towel", "--towels", "1"]
+    args += ["--tries", "1", "--physics", "uniform_50mm", "uniform_50mm_bc"]
+    assert main([*args, "--pile-dir", str(piles), "--json", str(out)]) == 0
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    assert [r["preset"] for r in rows] == ["uniform_50mm", "uniform_50mm_bc"]
+    saved = sorted(p.name for p in piles.iterdir())
+    assert saved == ["table_square_towel_1_s0_50mm.npz", "table_square_towel_1_s0_50mm_bc.npz"]
+    assert "| uniform_50mm_bc | 1 |" in capsys.readouterr().out
+
+
 def test_bench_physics_times_a_preset_at_a_mesh(tmp_path, capsys, keep_cores):
     out = tmp_path / "physics.json"
     args = ["bench", "physics", "--scene", "table", "--towel", "square_towel", "--towels", "1"]

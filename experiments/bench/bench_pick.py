@@ -1,13 +1,14 @@
 """``towelsim bench pick``: wall time per phase of a pick try vs pile size, per physics preset.
 
-For each pile size one pile is dropped and settled (under the first preset's mesh; with
+For each pile size one pile is dropped and settled (under the first preset's cloth; with
 ``--pile-dir`` a pile saved there is reused, and a new one is saved), then every preset named
 by ``--physics`` runs ``--tries`` tries of the planner *from that same pile state* (the
-chain of tries of each preset starts from the settled pile; presets with another mesh build
-their own pile with the same seed). It prints the median wall time of each phase and of the
-whole try, per preset, and each preset's median try as a multiple of the first preset's
-("vs first") — all in the same run, on one core. Piles are built under the reference
-solver, so every preset starts from the same state.
+chain of tries of each preset starts from the settled pile; presets with a cloth of their
+own, another mesh, finer top layer or bending correction, build their own pile with the same
+seed). It prints the median wall time of each phase and of the whole try, per preset, and
+each preset's median try as a multiple of the first preset's ("vs first") — all in the same
+run, on one core. Piles are built under the reference solver, so every preset of a cloth
+starts from the same state.
 """
 
 from __future__ import annotations
@@ -65,11 +66,11 @@ def run(args: argparse.Namespace) -> int:
     print(" | ".join(header) + "  (median wall s)")
     for n in args.towels:
         baseline = None
-        piles: dict[float, tuple] = {}
+        piles: dict[tuple, tuple] = {}
         for preset in chosen:
-            if preset.mesh_spacing not in piles:
-                piles[preset.mesh_spacing] = _pile(args, n, preset)
-            scene, start, info, pile_s = piles[preset.mesh_spacing]
+            if _cloth(preset) not in piles:
+                piles[_cloth(preset)] = _pile(args, n, preset)
+            scene, start, info, pile_s = piles[_cloth(preset)]
             scene.restore(start)
             scene.settle_info = dict(info)
             records = _tries(args, scene, preset)
@@ -89,25 +90,40 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cloth(preset) -> tuple:
+    """What of ``preset`` makes the towels themselves: their mesh, the pile's finer top
+    layer and the bending correction. Presets alike in these share a pile."""
+    return preset.mesh_spacing, preset.top_layer, preset.bending_correction
+
+
+def _pile_name(args, n: int, preset) -> str:
+    """The file a pile of ``preset``'s cloth is saved under in ``--pile-dir``."""
+    spacing, top, corrected = _cloth(preset)
+    name = f"{args.scene}_{args.towel}_{n}_s{args.seed}_{spacing * 1e3:.0f}mm"
+    if top is not None:
+        name += f"_top{top.towels}x{top.spacing * 1e3:.0f}mm"
+    return name + ("_bc" if corrected else "") + ".npz"
+
+
 def _pile(args, n: int, preset):
     """A settled pile (reused from ``--pile-dir`` when there), its state and build time."""
     from towelsim.presets import REFERENCE
     from towelsim.world import build_scene, make_pile
 
-    # piles are built under the reference solver (the mesh is the preset's), so every
-    # preset starts from the same state
+    # piles are built under the reference solver (the cloth is the preset's), so every
+    # preset of that cloth starts from the same state
+    spacing, top, corrected = _cloth(preset)
     base = REFERENCE.scene_config(
         scene=args.scene,
         towel=args.towel,
         num_towels=n,
         seed=args.seed,
         robot=True,
-        mesh_spacing=preset.mesh_spacing,
+        mesh_spacing=spacing,
+        top_layer=top,
+        bending_correction=corrected,
     )
-    path = None
-    if args.pile_dir is not None:
-        name = f"{args.scene}_{args.towel}_{n}_s{args.seed}_{preset.mesh_spacing * 1e3:.0f}mm.npz"
-        path = args.pile_dir / name
+    path = None if args.pile_dir is None else args.pile_dir / _pile_name(args, n, preset)
     t0 = time.perf_counter()
     if path is not None and path.exists():
         scene = build_scene(base)
