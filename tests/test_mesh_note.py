@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from towelsim.presets import PRESETS
+from towelsim.presets import DEFAULT_PRESET, PRESETS
 from towelsim.reporting import mesh
 
 
@@ -14,7 +14,8 @@ def test_every_preset_is_mesh_dependent_while_no_cloth_is_converged(monkeypatch)
         assert "no towel mesh is converged" in note
     assert "5 cm towels" in mesh.mesh_note("coarse")
     assert mesh.mesh_text("multires") == "5 cm towels, re-meshed to 1 cm under the gripper"
-    assert mesh.mesh_text(None) == mesh.mesh_text("fast") == "3 cm towels"  # the default
+    assert mesh.mesh_text(None) == mesh.mesh_text(DEFAULT_PRESET)  # None: the default
+    assert mesh.mesh_text("fast") == "3 cm towels"
     assert mesh.mesh_text("mine") == "the `mine` preset's towels"
     assert mesh.mesh_text("uniform_15mm_bc") == (
         "1.5 cm towels, their bending corrected per triangle size"
@@ -37,8 +38,6 @@ def test_the_converged_presets_are_what_the_committed_benchmark_says():
     and the package's default."""
     import json
     from pathlib import Path
-
-    from towelsim.presets import DEFAULT_PRESET
 
     report = Path(__file__).resolve().parents[1] / mesh.CONVERGENCE / "convergence.json"
     decided = json.loads(report.read_text())

@@ -9,6 +9,7 @@ import json
 import pytest
 
 from towelsim.cli import main
+from towelsim.presets import DEFAULT_PRESET
 from towelsim.world import build_scene
 
 FIELDS = {
@@ -65,7 +66,7 @@ def test_pick_writes_one_json_line_per_try(tmp_path):
         assert (record["gn"] == 1) == (record["failure"] == "none")
     summary = json.loads((out / "pick.json").read_text())
     assert summary["tries"] == len(lines)
-    assert summary["physics"] == "fast"  # the default preset, as in every other command
+    assert summary["physics"] == DEFAULT_PRESET  # the default, as in every other command
     # every file the help and the module's docstring promise is there
     import re
 
@@ -127,9 +128,9 @@ def test_bench_pick_writes_the_tries_behind_its_medians(tmp_path, capsys, keep_c
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     assert len(rows) == 1
     row = rows[0]
-    assert row["towels"] == 1 and row["preset"] == "fast" and row["mesh_spacing"] == 0.05
+    assert row["towels"] == 1 and row["preset"] == DEFAULT_PRESET and row["mesh_spacing"] == 0.05
     assert row["gn"] in (0, 1) and row["wall_s"] > 0 and row["pile"]["settled"]
-    assert "| fast | 1 |" in capsys.readouterr().out
+    assert f"| {DEFAULT_PRESET} | 1 |" in capsys.readouterr().out
 
 
 def test_bench_pick_drops_a_pile_of_each_presets_own_cloth(tmp_path, capsys, keep_cores):
