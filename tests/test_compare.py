@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from towelsim.cli import main
+from towelsim.reporting import mesh
 
 
 def test_compare_two_planners_on_paired_piles(tmp_path):
@@ -28,7 +29,9 @@ def test_compare_two_planners_on_paired_piles(tmp_path):
     assert seeds[("highest_point", 1)] == seeds[("convex_wrinkle", 1)]  # the same pile
     md = (tmp_path / "compare.md").read_text()
     assert "convex_wrinkle − highest_point" in md
-    assert "**Mesh-dependent, not a result:**" in md and data["mesh"]["converged"] is False
+    # the default cloth's record, and the note exactly when that cloth is not converged
+    assert data["mesh"] == mesh.mesh_record(None)
+    assert ("**Mesh-dependent, not a result:**" in md) is not data["mesh"]["converged"]
     assert data["figure"] == "compare.png" and "![compare.png](compare.png)" in md
     assert (tmp_path / "compare.png").stat().st_size > 0
     assert data["gallery"] == "gallery.png" and "![gallery.png](gallery.png)" in md

@@ -19,6 +19,7 @@ import pytest
 
 from towelsim import presets
 from towelsim.cli import main
+from towelsim.reporting import mesh
 
 ARGS = ["reproduce", "--table", "6", "--towels", "1", "--seed", "3", "--quiet"]
 OUTCOME = ("try_index", "gn", "lifted", "failure", "grasp", "towels_before", "no_grasp_reason")
@@ -225,8 +226,20 @@ def test_the_end_of_a_run_prints_every_table_beside_the_paper(serial, tmp_path, 
     text = capsys.readouterr().out
     assert "Table 6: GN 0/1/2 = " in text and "paper 21/75/4 in 100, 75.0%" in text
     assert f"summary: {out / 'summary.md'}" in text
-    # no cloth is converged yet: the run says its numbers depend on the mesh, everywhere
-    assert "not a result: the cloth (" in text
+    # the default cloth is converged (the benchmark's default): no "not a result" note on it
+    assert mesh.converged(None)
+    assert "not a result" not in text
+    for name in ("summary.md", "table_6.md"):
+        assert "Mesh-dependent" not in (out / name).read_text()
+    record = json.loads((out / "summary.json").read_text())["mesh"]
+    assert record == mesh.mesh_record(None) and record["converged"] is True
+
+
+def test_a_run_on_cloth_that_is_not_converged_says_so_everywhere(tmp_path, capsys):
+    out = tmp_path / "coarse"
+    args = ["--experiments", "1", "--tries", "1", "--physics", "coarse"]
+    assert _reproduce(out, *args) == 0
+    assert "not a result: the cloth (5 cm towels)" in capsys.readouterr().out
     for name in ("summary.md", "table_6.md"):
         assert "**Mesh-dependent, not a result:**" in (out / name).read_text()
     assert json.loads((out / "summary.json").read_text())["mesh"]["converged"] is False

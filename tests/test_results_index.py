@@ -28,9 +28,10 @@ def test_every_results_folder_is_listed_and_every_link_resolves():
         assert mesh and verdict
 
 
-def test_tries_on_cloth_are_marked_mesh_dependent_while_no_mesh_is_converged():
+def test_tries_on_cloth_that_is_not_converged_are_marked_mesh_dependent():
     from towelsim.reporting.mesh import CONVERGED_PRESETS
 
-    assert not CONVERGED_PRESETS  # when the benchmark names one, this index is rewritten
+    # these runs are of the 5 cm cloth (``coarse``), which the benchmark never found converged
+    assert "coarse" not in CONVERGED_PRESETS
     for name in ("paper_protocol_pinch_coarse", "compare_pinch_coarse_5towels", "rl_ppo"):
         assert _rows()[name][3].startswith("mesh-dependent, not a result")

@@ -183,9 +183,12 @@ MESH_PRESETS: tuple[Preset, ...] = (
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (REFERENCE, FAST, COARSE, MULTIRES, *MESH_PRESETS)}
 
-#: the preset commands use unless told otherwise: ``fast``, whose GN agreement with the
-#: reference was measured (BENCHMARKS.md, physics throughput)
-DEFAULT_PRESET = "fast"
+#: the preset commands use unless told otherwise: the default ``towelsim bench
+#: convergence`` names (``experiments/results/convergence/convergence.json``): 1.5 cm cloth
+#: with its bending corrected per triangle size, the cheapest condition that agrees with the
+#: reference, which is that cloth itself (its 1 cm spot check agrees with it). Until the
+#: ninth session of the campaign it was ``fast`` (3 cm, never converged)
+DEFAULT_PRESET = "uniform_15mm_bc"
 
 
 def get_preset(name: str | Preset | None = None) -> Preset:

@@ -14,9 +14,10 @@ change with the mesh, beside the numbers: ``summary.md``, ``table_N.md``, ``comp
 from __future__ import annotations
 
 #: physics presets whose cloth ``towelsim bench convergence`` has found converged (the
-#: reference's, or one that agrees with it); none: 1.5 cm does not agree with the 1 cm spot
-#: check, so the outcome still moves below 1.5 cm
-CONVERGED_PRESETS: frozenset[str] = frozenset()
+#: reference's, or one that agrees with it): the bending-corrected cloth at 1.5 cm (the
+#: reference and the default) and at 1 cm (its spot check, which agrees with it). The plain
+#: cloth is converged at no mesh: its 1.5 cm does not agree with its 1 cm spot check
+CONVERGED_PRESETS: frozenset[str] = frozenset({"uniform_15mm_bc", "uniform_10mm_bc"})
 
 #: where the convergence benchmark's committed report is
 CONVERGENCE = "experiments/results/convergence/"
