@@ -38,7 +38,8 @@ SCENE_SPACING_REASON = (
     "discretisation: at 3 cm spacing the 2c overhang is two cells and the discrete hinge "
     "shell reads c ~ 0.76 of the cited value (0.96 at 5 mm, MuJoCo 4.2); refine the mesh or "
     "add a documented spacing-dependent correction, do not tune the fabric parameters (the "
-    "plain cloth, the default; the correction is SceneConfig.bending_correction, below)"
+    "plain cloth, SceneConfig's default; the correction, which the default preset turns on, is "
+    "SceneConfig.bending_correction, below)"
 )
 
 
