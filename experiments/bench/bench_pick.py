@@ -68,9 +68,10 @@ def run(args: argparse.Namespace) -> int:
         baseline = None
         piles: dict[tuple, tuple] = {}
         for preset in chosen:
-            if _cloth(preset) not in piles:
-                piles[_cloth(preset)] = _pile(args, n, preset)
-            scene, start, info, pile_s = piles[_cloth(preset)]
+            cloth = _cloth(preset)
+            if cloth not in piles:
+                piles[cloth] = _pile(args, n, preset)
+            scene, start, info, pile_s = piles[cloth]
             scene.restore(start)
             scene.settle_info = dict(info)
             records = _tries(args, scene, preset)
